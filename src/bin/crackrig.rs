@@ -1,0 +1,350 @@
+//! `crackrig`: the rotor model, and (in later commands) simulation and
+//! replay. Parses arguments, then calls the library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use crackrig::cli::{parse_range, write_csv};
+use crackrig::crack::{C45Convention, Crack, CrackModel};
+use crackrig::dynamics::{Rotor, Whirl};
+use crackrig::report::ModelReport;
+use crackrig::rig::rig_from_arg;
+use crackrig::{figures, maps};
+
+#[derive(Parser)]
+#[command(
+    name = "crackrig",
+    version,
+    about = "A virtual cracked overhung rotor test rig (Varney & Green, DOI 10.1115/1.4025039)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Summary of one rig and crack: natural frequencies, 2X resonance and peak, compliance
+    Model(ModelArgs),
+    /// Campbell diagram in the inertial frame (Eq. 24), branches labelled by whirl direction
+    Campbell(CampbellArgs),
+    /// 2X resonance speed and peak 2X tilt over a depth x location grid (Figs. 7 and 9)
+    Map(MapArgs),
+    /// Crack depth/location pairs with one 2X resonance speed, and the 2X peak along them (Figs. 10, 11)
+    Locus(LocusArgs),
+}
+
+#[derive(Args)]
+struct RigArgs {
+    /// Rig: a preset (paper, paper-inboard) or a TOML file with a [rig] table
+    #[arg(long, default_value = "paper")]
+    rig: String,
+    /// c45 convention of the GFC local compliance: full (integral over the crack) or table (literature tables)
+    #[arg(long, default_value = "full")]
+    c45: String,
+}
+
+#[derive(Args)]
+struct CrackArgs {
+    #[command(flatten)]
+    rig: RigArgs,
+    /// Crack model: none, notch or gfc
+    #[arg(long, default_value = "none")]
+    crack: String,
+    /// Crack depth in % of the shaft diameter (0 to 60)
+    #[arg(long, default_value_t = 40.0)]
+    depth_pct: f64,
+    /// Crack location L1 from the support to the crack's near edge, in mm
+    #[arg(long, default_value_t = 6.35)]
+    location_mm: f64,
+}
+
+#[derive(Args)]
+struct ModelArgs {
+    #[command(flatten)]
+    crack: CrackArgs,
+    /// Also report the steady state, natural frequencies and stability at this shaft speed [Hz]
+    #[arg(long)]
+    speed_hz: Option<f64>,
+    /// Print JSON instead of text
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct CampbellArgs {
+    #[command(flatten)]
+    crack: CrackArgs,
+    /// Shaft speeds in Hz, start:stop:step (inclusive)
+    #[arg(long, default_value = "0:200:1")]
+    speeds_hz: String,
+    /// CSV output (one row per speed)
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Plot (.png or .svg)
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct MapArgs {
+    #[command(flatten)]
+    rig: RigArgs,
+    /// Crack model: notch or gfc
+    #[arg(long)]
+    crack: String,
+    /// Depths in % of the diameter, start:stop:step
+    #[arg(long, default_value = "0:60:1")]
+    depth_pct: String,
+    /// Locations L1 in % of the shaft length, start:stop:step
+    #[arg(long, default_value = "0:100:1")]
+    location_pct: String,
+    /// CSV output: depth_pct, location_pct, location_mm, resonance_2x_hz, peak_2x_rad, peak_2x_speed_hz
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Plot (.png or .svg) of the 2X resonance speed contours; the peak 2X contours go to the same
+    /// name with "-peak" added (map.png -> map-peak.png)
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct LocusArgs {
+    #[command(flatten)]
+    rig: RigArgs,
+    /// Crack model: notch or gfc
+    #[arg(long, default_value = "gfc")]
+    crack: String,
+    /// 2X resonance shaft speed of the contour [Hz]
+    #[arg(long)]
+    resonance_hz: f64,
+    /// Depths in % of the diameter, start:stop:step
+    #[arg(long, default_value = "10:60:1")]
+    depth_pct: String,
+    /// CSV output: depth_pct, location_mm, location_pct, peak_2x_rad, peak_2x_speed_hz
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Plot (.png or .svg) of the peak 2X tilt along the locus
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Model(a) => model(a),
+        Command::Campbell(a) => campbell(a),
+        Command::Map(a) => map(a),
+        Command::Locus(a) => locus(a),
+    }
+}
+
+fn rotor(a: &CrackArgs) -> anyhow::Result<Rotor> {
+    let rig = rig_from_arg(&a.rig.rig)?;
+    let model = CrackModel::parse(&a.crack)?;
+    let conv = C45Convention::parse(&a.rig.c45)?;
+    let crack = Crack::new(model, a.depth_pct, a.location_mm, conv, &rig)?;
+    Ok(Rotor::new(&rig, &crack)?)
+}
+
+fn model(a: ModelArgs) -> anyhow::Result<()> {
+    let rotor = rotor(&a.crack)?;
+    let report = ModelReport::new(&rotor, a.speed_hz)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        for w in &report.warnings {
+            eprintln!("warning: {w}");
+        }
+    } else {
+        print!("{}", report.text());
+    }
+    Ok(())
+}
+
+#[derive(serde::Serialize)]
+struct CampbellRow {
+    speed_hz: f64,
+    forward_1_hz: f64,
+    backward_1_hz: f64,
+    forward_2_hz: f64,
+    backward_2_hz: f64,
+    stable: bool,
+}
+
+fn campbell(a: CampbellArgs) -> anyhow::Result<()> {
+    let rotor = rotor(&a.crack)?;
+    let speeds = parse_range("--speeds-hz", &a.speeds_hz)?;
+    if let Some(bad) = speeds.iter().find(|s| **s < 0.0 || **s > 10_000.0) {
+        anyhow::bail!("--speeds-hz = {bad} is out of range: speeds must be between 0 and 10000 Hz");
+    }
+    let c = rotor.campbell(&speeds);
+    let rows: Vec<CampbellRow> = (0..speeds.len())
+        .map(|i| {
+            let m = &c.modes[i];
+            let f = |w: Whirl, k: usize| {
+                let list = if w == Whirl::Forward {
+                    &m.forward
+                } else {
+                    &m.backward
+                };
+                list.get(k).map_or(f64::NAN, |x| x.freq_hz)
+            };
+            CampbellRow {
+                speed_hz: speeds[i],
+                forward_1_hz: f(Whirl::Forward, 0),
+                backward_1_hz: f(Whirl::Backward, 0),
+                forward_2_hz: f(Whirl::Forward, 1),
+                backward_2_hz: f(Whirl::Backward, 1),
+                stable: speeds[i] <= 0.0 || rotor.stability(speeds[i]).stable,
+            }
+        })
+        .collect();
+    let res = rotor.resonance_2x_hz();
+    println!("2X resonance shaft speed: {res:.3} Hz (2n meets the first forward branch)");
+    if let Some(first_unstable) = rows.iter().find(|r| !r.stable) {
+        println!(
+            "unstable with damping from about {:.1} Hz (rotating damping above the forward critical speed)",
+            first_unstable.speed_hz
+        );
+    }
+    match &a.output {
+        Some(path) => {
+            write_csv(path, &rows)?;
+            println!("wrote {}", path.display());
+        }
+        None if a.plot.is_none() => {
+            println!("speed_hz  forward_1_hz  backward_1_hz  forward_2_hz  backward_2_hz  stable");
+            for r in &rows {
+                println!(
+                    "{:8.2}  {:12.3}  {:13.3}  {:12.3}  {:13.3}  {}",
+                    r.speed_hz,
+                    r.forward_1_hz,
+                    r.backward_1_hz,
+                    r.forward_2_hz,
+                    r.backward_2_hz,
+                    r.stable
+                );
+            }
+        }
+        None => {}
+    }
+    if let Some(path) = &a.plot {
+        figures::campbell(path, &rotor, &c)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn map(a: MapArgs) -> anyhow::Result<()> {
+    let rig = rig_from_arg(&a.rig.rig)?;
+    let model = CrackModel::parse(&a.crack)?;
+    let conv = C45Convention::parse(&a.rig.c45)?;
+    let depths = parse_range("--depth-pct", &a.depth_pct)?;
+    let locs = parse_range("--location-pct", &a.location_pct)?;
+    let t0 = std::time::Instant::now();
+    let m = maps::map(&rig, model, conv, &depths, &locs)?;
+    let finite: Vec<f64> = m
+        .points
+        .iter()
+        .map(|p| p.resonance_2x_hz)
+        .filter(|v| v.is_finite())
+        .collect();
+    let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "{} map: {} depths x {} locations in {:.1} ms; 2X resonance speed {:.2} to {:.2} Hz",
+        model.name(),
+        depths.len(),
+        locs.len(),
+        t0.elapsed().as_secs_f64() * 1e3,
+        lo,
+        hi
+    );
+    let skipped = m.points.len() - finite.len();
+    if skipped > 0 {
+        println!(
+            "{skipped} grid points have no value (a notch must end on the shaft: L1 <= L - notch width)"
+        );
+    }
+    if let Some(path) = &a.output {
+        write_csv(path, &m.points)?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &a.plot {
+        let peak_path = figures::sibling(path, "-peak");
+        figures::map_resonance(path, &rig, &m)?;
+        figures::map_peak(&peak_path, &rig, &m)?;
+        println!("wrote {} and {}", path.display(), peak_path.display());
+    }
+    Ok(())
+}
+
+fn locus(a: LocusArgs) -> anyhow::Result<()> {
+    let rig = rig_from_arg(&a.rig.rig)?;
+    let model = CrackModel::parse(&a.crack)?;
+    let conv = C45Convention::parse(&a.rig.c45)?;
+    let depths = parse_range("--depth-pct", &a.depth_pct)?;
+    let l = maps::locus(&rig, model, conv, a.resonance_hz, &depths)?;
+    println!(
+        "{} locus of the {:.3} Hz 2X resonance: {} points; this model reaches {:.2} to {:.2} Hz over these depths",
+        model.name(),
+        a.resonance_hz,
+        l.points.len(),
+        l.reachable_hz.0,
+        l.reachable_hz.1
+    );
+    if l.points.is_empty() {
+        anyhow::bail!(
+            "no crack of {} depth between {} and {} % gives a 2X resonance at {} Hz on the {} rig (reachable: {:.2} to {:.2} Hz)",
+            model.name(),
+            depths.first().copied().unwrap_or(f64::NAN),
+            depths.last().copied().unwrap_or(f64::NAN),
+            a.resonance_hz,
+            rig.preset,
+            l.reachable_hz.0,
+            l.reachable_hz.1
+        );
+    }
+    if !l.unreachable_depths_pct.is_empty() {
+        println!(
+            "unreachable at {} of {} depths (shallower than {:.1} %: even at the support they do not lower the 2X resonance enough)",
+            l.unreachable_depths_pct.len(),
+            depths.len(),
+            l.points
+                .iter()
+                .map(|p| p.depth_pct)
+                .fold(f64::INFINITY, f64::min)
+        );
+    }
+    match &a.output {
+        Some(path) => {
+            write_csv(path, &l.points)?;
+            println!("wrote {}", path.display());
+        }
+        None if a.plot.is_none() => {
+            println!("depth_pct  location_mm  location_pct  peak_2x_rad  peak_2x_speed_hz");
+            for p in &l.points {
+                println!(
+                    "{:9.2}  {:11.4}  {:12.3}  {:11.4e}  {:16.4}",
+                    p.depth_pct, p.location_mm, p.location_pct, p.peak_2x_rad, p.peak_2x_speed_hz
+                );
+            }
+        }
+        None => {}
+    }
+    if let Some(path) = &a.plot {
+        figures::locus(path, &rig, &[&l])?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,159 @@
+//! Pieces the command-line tools share: the inclusive `start:stop:step`
+//! range syntax, and output files that appear under their final name only
+//! when complete (written to a temporary name in the same directory, then
+//! renamed), so that an interrupted run never leaves a half-written file.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// Parses `start:stop:step` (inclusive of stop, within round-off) or a
+/// single number. `field` names the option in errors.
+pub fn parse_range(field: &str, text: &str) -> Result<Vec<f64>> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let num = |s: &str| -> Result<f64> {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| {
+                Error::range(
+                    field,
+                    format!("{text:?}"),
+                    "expects start:stop:step or a number, e.g. 0:60:1",
+                )
+            })
+    };
+    match parts.as_slice() {
+        [one] => Ok(vec![num(one)?]),
+        [a, b, s] => {
+            let (a, b, s) = (num(a)?, num(b)?, num(s)?);
+            if s <= 0.0 {
+                return Err(Error::range(field, text, "step must be greater than 0"));
+            }
+            if b < a {
+                return Err(Error::range(field, text, "stop must not be below start"));
+            }
+            let n = ((b - a) / s + 1e-9).floor() as usize;
+            if n > 1_000_000 {
+                return Err(Error::range(field, text, "at most 1,000,000 values"));
+            }
+            Ok((0..=n).map(|i| a + s * i as f64).collect())
+        }
+        _ => Err(Error::range(
+            field,
+            format!("{text:?}"),
+            "expects start:stop:step or a number, e.g. 0:60:1",
+        )),
+    }
+}
+
+/// A temporary sibling of `path` that keeps its extension (plot backends
+/// choose the format by extension).
+pub fn temp_sibling(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let tmp = format!(".{name}.partial-{}{ext}", std::process::id());
+    path.with_file_name(tmp)
+}
+
+/// Writes `path` through `write`, which receives a temporary path; renames
+/// it into place on success and removes it on failure.
+pub fn write_atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(Error::io(
+            dir,
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "output directory does not exist",
+            ),
+        ));
+    }
+    let tmp = temp_sibling(path);
+    match write(&tmp) {
+        Ok(v) => {
+            std::fs::rename(&tmp, path).map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                Error::io(path, e)
+            })?;
+            Ok(v)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Writes serialisable rows as CSV with a header row, atomically.
+pub fn write_csv<T: serde::Serialize>(
+    path: &Path,
+    rows: impl IntoIterator<Item = T>,
+) -> Result<()> {
+    write_atomically(path, |tmp| {
+        let mut w = csv::Writer::from_path(tmp).map_err(|e| csv_err(tmp, e))?;
+        for row in rows {
+            w.serialize(row).map_err(|e| csv_err(tmp, e))?;
+        }
+        w.flush().map_err(|e| Error::io(tmp, e))?;
+        Ok(())
+    })
+}
+
+fn csv_err(path: &Path, e: csv::Error) -> Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(io) => Error::io(path, io),
+        other => Error::Model(format!("{}: {other:?}", path.display())),
+    }
+}
+
+/// Writes text atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomically(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| Error::io(tmp, e))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_are_inclusive_and_checked() {
+        assert_eq!(
+            parse_range("x", "0:1:0.25").unwrap(),
+            vec![0.0, 0.25, 0.5, 0.75, 1.0]
+        );
+        assert_eq!(parse_range("x", "0:200:1").unwrap().len(), 201);
+        // 0.1 steps accumulate round-off; the stop value must still be included.
+        assert_eq!(parse_range("x", "0:0.3:0.1").unwrap().len(), 4);
+        assert_eq!(parse_range("x", "58").unwrap(), vec![58.0]);
+        for bad in ["0:1", "1:0:1", "0:1:0", "a:b:c", "0:1:-1", "0:inf:1"] {
+            let e = parse_range("--depth-pct", bad).unwrap_err().to_string();
+            assert!(e.contains("--depth-pct"), "{e}");
+        }
+    }
+
+    #[test]
+    fn failed_writes_leave_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.csv");
+        let r: Result<()> = write_atomically(&path, |tmp| {
+            std::fs::write(tmp, "half").unwrap();
+            Err(Error::Model("boom".into()))
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        write_text(&path, "whole").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "whole");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+}

@@ -1,0 +1,135 @@
+//! The crack models of Section 2: none, the machined notch (Section 2.2) and
+//! the gaping fatigue crack (Section 2.3). A [`Crack`] is a model with a depth
+//! (fraction of the diameter) and a location `L1` from the support to the
+//! crack's near edge (DESIGN.md 3); it yields the global compliance of the
+//! cracked overhung shaft at the rotor's centre of mass.
+
+pub mod compliance;
+pub mod lefm;
+pub mod section;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result, check_range};
+use crate::rig::Rig;
+
+pub use compliance::{CrackSection, com_compliance, shaft_end_compliance, to_com};
+pub use lefm::{C45Convention, Dimensionless, LocalCompliance};
+pub use section::{NotchedSection, notched_section};
+
+/// Deepest crack the models are used for [% of diameter].
+pub const MAX_DEPTH_PCT: f64 = 60.0;
+
+/// Which crack model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CrackModel {
+    None,
+    Notch,
+    Gfc,
+}
+
+impl CrackModel {
+    pub const NAMES: &'static [&'static str] = &["none", "notch", "gfc"];
+
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "none" => Ok(CrackModel::None),
+            "notch" => Ok(CrackModel::Notch),
+            "gfc" => Ok(CrackModel::Gfc),
+            _ => Err(Error::unknown("crack.model", s, Self::NAMES)),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CrackModel::None => "none",
+            CrackModel::Notch => "notch",
+            CrackModel::Gfc => "gfc",
+        }
+    }
+
+    /// Largest allowed L1 [m]: the notch must fit on the shaft.
+    pub fn max_location(self, rig: &Rig) -> f64 {
+        match self {
+            CrackModel::Notch => rig.shaft_length - rig.notch_width,
+            _ => rig.shaft_length,
+        }
+    }
+}
+
+/// A crack: model, depth and location, SI inside.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Crack {
+    pub model: CrackModel,
+    /// Depth a as a fraction of the shaft diameter (0 to 0.6).
+    pub depth_ratio: f64,
+    /// L1, from the support to the crack's near edge [m].
+    pub location: f64,
+    /// c45 convention of the GFC's local compliance.
+    pub convention: C45Convention,
+}
+
+impl Crack {
+    /// The uncracked shaft.
+    pub fn none() -> Self {
+        Crack {
+            model: CrackModel::None,
+            depth_ratio: 0.0,
+            location: 0.0,
+            convention: C45Convention::Full,
+        }
+    }
+
+    /// A validated crack from edge units: depth in % of the diameter, L1 in mm.
+    pub fn new(
+        model: CrackModel,
+        depth_pct: f64,
+        location_mm: f64,
+        convention: C45Convention,
+        rig: &Rig,
+    ) -> Result<Self> {
+        if model == CrackModel::None {
+            return Ok(Crack::none());
+        }
+        check_range(
+            "crack.depth_pct",
+            depth_pct,
+            0.0,
+            MAX_DEPTH_PCT,
+            "% of the diameter",
+        )?;
+        let max_mm = model.max_location(rig) * 1e3;
+        let what = match model {
+            CrackModel::Notch => "mm (the notch must fit: shaft length minus notch width)",
+            _ => "mm (within the shaft)",
+        };
+        check_range("crack.location_mm", location_mm, 0.0, max_mm, what)?;
+        Ok(Crack {
+            model,
+            depth_ratio: depth_pct / 100.0,
+            location: location_mm * 1e-3,
+            convention,
+        })
+    }
+
+    pub fn depth_pct(&self) -> f64 {
+        100.0 * self.depth_ratio
+    }
+
+    pub fn location_mm(&self) -> f64 {
+        1e3 * self.location
+    }
+
+    /// The depth-dependent part of the crack model (section moments or local
+    /// compliances), which maps reuse across locations.
+    pub fn section(&self, rig: &Rig) -> CrackSection {
+        CrackSection::new(self.model, self.depth_ratio, self.convention, rig)
+    }
+
+    /// Global compliance at the rotor's centre of mass (rotating frame, order
+    /// uX, uY, gammaX, gammaY).
+    pub fn compliance(&self, rig: &Rig) -> nalgebra::Matrix4<f64> {
+        com_compliance(rig, &self.section(rig), self.location)
+    }
+}

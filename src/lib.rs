@@ -1,0 +1,31 @@
+//! crackrig: a virtual copy of the cracked overhung rotor test rig of
+//! "Rotordynamic Crack Diagnosis: Distinguishing Crack Depth and Location"
+//! (J. Eng. Gas Turbines Power, DOI 10.1115/1.4025039). The modules follow
+//! the data path, each using only those above it:
+//!
+//! - [`error`]: errors that name the field, the value and the allowed range
+//! - [`quadrature`], [`solve`]: numerical building blocks
+//! - [`rig`]: rig parameters, presets and the `[rig]` table
+//! - [`crack`]: crack models and the compliance at the rotor's centre of mass (Eqs. 6, 11-22)
+//! - [`dynamics`]: Eq. (2): matrices, free response (Campbell, 2X resonance, stability),
+//!   harmonic balance and time integration
+//! - [`maps`]: depth x location maps and loci of constant 2X resonance speed (Figs. 6-11)
+//! - [`plot`]: charts of all of the above
+//! - [`cli`]: range syntax and output helpers shared by the binaries
+
+pub mod cli;
+pub mod crack;
+pub mod dynamics;
+pub mod error;
+pub mod figures;
+pub mod maps;
+pub mod plot;
+pub mod quadrature;
+pub mod report;
+pub mod rig;
+pub mod solve;
+
+pub use crack::{C45Convention, Crack, CrackModel};
+pub use dynamics::Rotor;
+pub use error::{Error, Result};
+pub use rig::Rig;

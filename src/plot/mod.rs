@@ -1,0 +1,26 @@
+//! Charts for the rotor model: Campbell diagrams, contour maps over the crack
+//! location/depth plane and generic x-y line charts. Each chart takes plain
+//! data (vectors of numbers and labels, no model types) and writes one
+//! 1000x700 figure straight to the given path; the file extension chooses the
+//! backend (`.png` raster or `.svg` vector), and anything else is refused.
+
+pub mod campbell;
+pub mod contour;
+pub mod lines;
+mod style;
+
+pub use campbell::{Branch, CampbellChart, Whirl, campbell_chart};
+// `self::` because the external `contour` crate shares the module's name.
+pub use self::contour::{ContourChart, LabelFormat, Marker, MarkerKind, contour_chart};
+pub use lines::{LineChart, Series, SeriesStyle, line_chart};
+
+/// Why a chart could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("unsupported plot file extension {0:?}: use .png or .svg")]
+    Extension(String),
+    #[error("cannot draw {path}: {message}")]
+    Draw { path: String, message: String },
+    #[error("nothing to plot: {0}")]
+    Empty(String),
+}

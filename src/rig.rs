@@ -1,0 +1,328 @@
+//! The physical test rig: shaft, rotor and damping parameters of the paper's
+//! overhung rig (Section 4), the named presets, and the `[rig]` TOML table that
+//! selects a preset and overrides its values. Values are SI inside; the TOML
+//! table uses the units a rig drawing uses (mm, GPa, kg, kg m^2) and says so
+//! in its key names.
+//!
+//! Two presets ship, because the paper's own numbers disagree (DESIGN.md,
+//! physics convention 2): `paper` puts the rotor's centre of mass 10.4 mm
+//! beyond the shaft end as printed (undamaged 2X resonance 60.69 Hz), while
+//! the paper's 70 Hz and 73 Hz contours only exist with the centre of mass
+//! 10.4 mm inboard of the shaft end, which `paper-inboard` does.
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+use crate::error::{Error, Result, check_positive, check_range};
+
+/// Names of the presets, in the order `--help` lists them.
+pub const PRESETS: &[&str] = &["paper", "paper-inboard"];
+
+/// Rig parameters in SI units.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rig {
+    /// Preset the rig started from (overrides may have changed it since).
+    pub preset: String,
+    /// Shaft diameter D [m].
+    pub shaft_diameter: f64,
+    /// Overhung shaft length L from the support to the shaft end [m].
+    pub shaft_length: f64,
+    /// Young's modulus of the shaft E [Pa].
+    pub youngs_modulus: f64,
+    /// Poisson's ratio of the shaft.
+    pub poisson_ratio: f64,
+    /// Width L_C of the machined notch [m] (notch model only).
+    pub notch_width: f64,
+    /// Rotor mass m [kg].
+    pub rotor_mass: f64,
+    /// Polar mass moment of inertia J_p [kg m^2].
+    pub polar_inertia: f64,
+    /// Transverse mass moment of inertia J_t about the CoM [kg m^2].
+    pub transverse_inertia: f64,
+    /// Axial position of the rotor's centre of mass relative to the shaft end
+    /// [m], positive beyond the end (away from the support).
+    pub com_offset: f64,
+    /// Stiffness-proportional damping coefficient beta of Eq. (7).
+    pub damping_beta: f64,
+    /// Gravitational acceleration g [m/s^2], fixed in the inertial frame.
+    pub gravity: f64,
+}
+
+impl Default for Rig {
+    fn default() -> Self {
+        Rig::paper()
+    }
+}
+
+impl Rig {
+    /// The paper's Section 4 parameters, CoM 10.4 mm beyond the shaft end.
+    pub fn paper() -> Self {
+        Rig {
+            preset: "paper".into(),
+            shaft_diameter: 10.2e-3,
+            shaft_length: 88.9e-3,
+            youngs_modulus: 207e9,
+            poisson_ratio: 0.33,
+            notch_width: 1.0e-3,
+            rotor_mass: 0.57,
+            polar_inertia: 3.85e-4,
+            transverse_inertia: 2.37e-4,
+            com_offset: 10.4e-3,
+            damping_beta: 0.01,
+            gravity: 9.81,
+        }
+    }
+
+    /// The paper's parameters with the CoM 10.4 mm inboard of the shaft end,
+    /// the reading under which the paper's 70 Hz and 73 Hz contours exist.
+    pub fn paper_inboard() -> Self {
+        Rig {
+            preset: "paper-inboard".into(),
+            com_offset: -10.4e-3,
+            ..Rig::paper()
+        }
+    }
+
+    /// A preset by name.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Rig::paper()),
+            "paper-inboard" => Ok(Rig::paper_inboard()),
+            _ => Err(Error::unknown("rig.preset", name, PRESETS)),
+        }
+    }
+
+    /// Shaft radius R [m].
+    pub fn radius(&self) -> f64 {
+        0.5 * self.shaft_diameter
+    }
+
+    /// Area moment of inertia of the uncracked section, I = pi D^4 / 64 [m^4].
+    pub fn area_moment(&self) -> f64 {
+        PI * self.shaft_diameter.powi(4) / 64.0
+    }
+
+    /// Bending stiffness EI of the uncracked shaft [N m^2].
+    pub fn bending_stiffness(&self) -> f64 {
+        self.youngs_modulus * self.area_moment()
+    }
+
+    /// Radius of the rotor face implied by a uniform disc, J_p = m r^2 / 2 [m].
+    pub fn rotor_face_radius(&self) -> f64 {
+        (2.0 * self.polar_inertia / self.rotor_mass).sqrt()
+    }
+
+    /// Checks every parameter against the range the model is meant for.
+    pub fn validate(&self) -> Result<()> {
+        check_positive(
+            "rig.shaft_diameter_mm",
+            self.shaft_diameter * 1e3,
+            1000.0,
+            "mm",
+        )?;
+        check_positive(
+            "rig.shaft_length_mm",
+            self.shaft_length * 1e3,
+            10_000.0,
+            "mm",
+        )?;
+        if self.shaft_length < 2.0 * self.shaft_diameter {
+            return Err(Error::range(
+                "rig.shaft_length_mm",
+                self.shaft_length * 1e3,
+                format!(
+                    "must be at least twice the shaft diameter ({} mm) for beam theory to hold",
+                    2e3 * self.shaft_diameter
+                ),
+            ));
+        }
+        check_range(
+            "rig.youngs_modulus_gpa",
+            self.youngs_modulus * 1e-9,
+            1.0,
+            1000.0,
+            "GPa",
+        )?;
+        check_range("rig.poisson_ratio", self.poisson_ratio, 0.0, 0.49, "")?;
+        check_range(
+            "rig.notch_width_mm",
+            self.notch_width * 1e3,
+            0.0,
+            0.5 * self.shaft_length * 1e3,
+            "mm (half the shaft length)",
+        )?;
+        check_positive("rig.rotor_mass_kg", self.rotor_mass, 1e4, "kg")?;
+        check_positive("rig.polar_inertia_kg_m2", self.polar_inertia, 1e3, "kg m^2")?;
+        check_positive(
+            "rig.transverse_inertia_kg_m2",
+            self.transverse_inertia,
+            1e3,
+            "kg m^2",
+        )?;
+        // A rigid body needs Jp <= 2 Jt (perpendicular axis theorem: Jp = Jx + Jy
+        // and Jt >= Jx); the paper's 2Jt - Jp > 0 also keeps Eq. (4) meaningful.
+        if self.polar_inertia > 2.0 * self.transverse_inertia {
+            return Err(Error::range(
+                "rig.polar_inertia_kg_m2",
+                self.polar_inertia,
+                format!(
+                    "must not exceed twice rig.transverse_inertia_kg_m2 ({}) for a rigid rotor",
+                    2.0 * self.transverse_inertia
+                ),
+            ));
+        }
+        check_range(
+            "rig.com_offset_mm",
+            self.com_offset * 1e3,
+            -self.shaft_length * 1e3,
+            self.shaft_length * 1e3,
+            "mm (within one shaft length of the shaft end; negative = inboard)",
+        )?;
+        check_range("rig.damping_beta", self.damping_beta, 0.0, 1.0, "")?;
+        check_range("rig.gravity_m_s2", self.gravity, 0.0, 100.0, "m/s^2")?;
+        Ok(())
+    }
+
+    /// The rig scalars with the units used at the edges (for reports, JSON
+    /// output and file metadata).
+    pub fn table(&self) -> RigTable {
+        RigTable {
+            preset: Some(self.preset.clone()),
+            shaft_diameter_mm: Some(self.shaft_diameter * 1e3),
+            shaft_length_mm: Some(self.shaft_length * 1e3),
+            youngs_modulus_gpa: Some(self.youngs_modulus * 1e-9),
+            poisson_ratio: Some(self.poisson_ratio),
+            notch_width_mm: Some(self.notch_width * 1e3),
+            rotor_mass_kg: Some(self.rotor_mass),
+            polar_inertia_kg_m2: Some(self.polar_inertia),
+            transverse_inertia_kg_m2: Some(self.transverse_inertia),
+            com_offset_mm: Some(self.com_offset * 1e3),
+            damping_beta: Some(self.damping_beta),
+            gravity_m_s2: Some(self.gravity),
+        }
+    }
+}
+
+/// The `[rig]` table of a scenario or rig file: a preset plus overrides, in
+/// edge units. Unknown keys are errors.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigTable {
+    pub preset: Option<String>,
+    pub shaft_diameter_mm: Option<f64>,
+    pub shaft_length_mm: Option<f64>,
+    pub youngs_modulus_gpa: Option<f64>,
+    pub poisson_ratio: Option<f64>,
+    pub notch_width_mm: Option<f64>,
+    pub rotor_mass_kg: Option<f64>,
+    pub polar_inertia_kg_m2: Option<f64>,
+    pub transverse_inertia_kg_m2: Option<f64>,
+    pub com_offset_mm: Option<f64>,
+    pub damping_beta: Option<f64>,
+    pub gravity_m_s2: Option<f64>,
+}
+
+impl RigTable {
+    /// Builds and validates the rig this table describes.
+    pub fn to_rig(&self) -> Result<Rig> {
+        let mut rig = Rig::preset(self.preset.as_deref().unwrap_or("paper"))?;
+        let mm = |v: Option<f64>, dst: &mut f64| {
+            if let Some(v) = v {
+                *dst = v * 1e-3;
+            }
+        };
+        mm(self.shaft_diameter_mm, &mut rig.shaft_diameter);
+        mm(self.shaft_length_mm, &mut rig.shaft_length);
+        mm(self.notch_width_mm, &mut rig.notch_width);
+        mm(self.com_offset_mm, &mut rig.com_offset);
+        let set = |v: Option<f64>, dst: &mut f64| {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        };
+        if let Some(v) = self.youngs_modulus_gpa {
+            rig.youngs_modulus = v * 1e9;
+        }
+        set(self.poisson_ratio, &mut rig.poisson_ratio);
+        set(self.rotor_mass_kg, &mut rig.rotor_mass);
+        set(self.polar_inertia_kg_m2, &mut rig.polar_inertia);
+        set(self.transverse_inertia_kg_m2, &mut rig.transverse_inertia);
+        set(self.damping_beta, &mut rig.damping_beta);
+        set(self.gravity_m_s2, &mut rig.gravity);
+        rig.validate()?;
+        Ok(rig)
+    }
+}
+
+/// A rig file holds one `[rig]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile {
+    rig: RigTable,
+}
+
+/// Reads a rig from a TOML document holding a `[rig]` table.
+pub fn rig_from_toml(text: &str, context: &str) -> Result<Rig> {
+    let file: RigFile = toml::from_str(text).map_err(|e| Error::Parse {
+        context: context.to_string(),
+        message: e.to_string(),
+    })?;
+    file.rig.to_rig()
+}
+
+/// Resolves a `--rig` argument: a preset name, or the path of a TOML file.
+pub fn rig_from_arg(arg: &str) -> Result<Rig> {
+    if PRESETS.contains(&arg) {
+        return Rig::preset(arg);
+    }
+    let path = std::path::Path::new(arg);
+    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        return rig_from_toml(&text, arg);
+    }
+    Err(Error::unknown(
+        "--rig",
+        arg,
+        &[
+            "paper",
+            "paper-inboard",
+            "a path to a .toml file with a [rig] table",
+        ],
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate() {
+        for name in PRESETS {
+            Rig::preset(name).unwrap().validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn toml_overrides_and_names_bad_fields() {
+        let rig = rig_from_toml(
+            "[rig]\npreset = \"paper-inboard\"\nshaft_length_mm = 80.0\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(rig.shaft_length, 80.0e-3);
+        assert_eq!(rig.com_offset, -10.4e-3);
+        let err = rig_from_toml("[rig]\npoisson_ratio = 0.7\n", "t").unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("rig.poisson_ratio") && msg.contains("0.7") && msg.contains("0.49"));
+        let err = rig_from_toml("[rig]\nshaft_lenght_mm = 80.0\n", "t").unwrap_err();
+        assert!(err.to_string().contains("shaft_lenght_mm"));
+        let err = rig_from_toml("[rig]\npreset = \"lab\"\n", "t").unwrap_err();
+        assert!(err.to_string().contains("paper-inboard"));
+    }
+
+    #[test]
+    fn rotor_face_radius_is_about_37_mm() {
+        let r = Rig::paper().rotor_face_radius();
+        assert!((r - 0.0368).abs() < 0.0005, "{r}");
+    }
+}
