@@ -10,19 +10,27 @@
 //! - [`dynamics`]: Eq. (2): matrices, free response (Campbell, 2X resonance, stability),
 //!   harmonic balance and time integration
 //! - [`maps`]: depth x location maps and loci of constant 2X resonance speed (Figs. 6-11)
+//! - [`scenario`]: scenario files, speed profiles, sweeps and `--set` overrides
+//! - [`daq`]: the virtual rig's instruments: probes, noise, ADC, keyphasor, per-revolution tracking
+//! - [`record`]: the MCAP layout: protobuf schemas, writer, reader
+//! - [`simulate`]: run-ups from scenario to recording
 //! - [`plot`]: charts of all of the above
 //! - [`cli`]: range syntax and output helpers shared by the binaries
 
 pub mod cli;
 pub mod crack;
+pub mod daq;
 pub mod dynamics;
 pub mod error;
 pub mod figures;
 pub mod maps;
 pub mod plot;
 pub mod quadrature;
+pub mod record;
 pub mod report;
 pub mod rig;
+pub mod scenario;
+pub mod simulate;
 pub mod solve;
 
 pub use crack::{C45Convention, Crack, CrackModel};
