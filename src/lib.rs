@@ -13,13 +13,14 @@
 //! - [`scenario`]: scenario files, speed profiles, sweeps and `--set` overrides
 //! - [`daq`]: the virtual rig's instruments: probes, noise, ADC, keyphasor, per-revolution tracking
 //! - [`record`]: the MCAP layout: protobuf schemas, writer, reader
-//! - [`simulate`]: run-ups from scenario to recording
+//! - [`simulate`]: run-ups from scenario to recording; [`dataset`]: sweeps into datasets with a manifest
 //! - [`plot`]: charts of all of the above
 //! - [`cli`]: range syntax and output helpers shared by the binaries
 
 pub mod cli;
 pub mod crack;
 pub mod daq;
+pub mod dataset;
 pub mod dynamics;
 pub mod error;
 pub mod figures;

@@ -1,1 +1,432 @@
-//! (being written)
+//! A run-up from scenario to recording: what the data-acquisition system on
+//! the real rig would have recorded, with exact ground truth beside it.
+//!
+//! The rotor's state is stepped at the sample rate by the exact-exponential
+//! [`Stepper`] through the scenario's speed profile. By default the run
+//! starts from the harmonic-balance steady state at the first speed, so
+//! that no start-up transient (which decays over seconds at this damping)
+//! pollutes the record. Each sample is then passed through the instrument
+//! chain: the inertial tilts (Eq. (23)), the three probe gaps, the linear
+//! range, the volts, the noise and the ADC, and the keyphasor. The
+//! monitoring side, as a real system would, rebuilds the tilts from the
+//! recorded volts and tracks 1X and 2X once per revolution. Everything
+//! streams into the MCAP writer, so memory does not grow with the run's
+//! length.
+//!
+//! Before the run, the damped rotor's stability is checked over the
+//! profile's speeds. Rotating damping destabilises forward whirl above the
+//! forward critical speed. The run then stops with a message naming the
+//! speed, or, if the scenario says `run.on_unstable = "record"`, goes on and
+//! marks the truth as unstable, ending early if the response leaves the
+//! probes' range.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::crack::CrackModel;
+use crate::daq::{
+    Adc, BlockBuilder, Keyphasor, NoiseFigures, NoiseSource, ProbeArray, ProbeChain,
+    RevolutionTracker,
+};
+use crate::dynamics::Rotor;
+use crate::dynamics::integrate::{SpeedProfile, StateVector};
+use crate::dynamics::stepper::{Stepper, steady_initial_state};
+use crate::error::{Error, Result};
+use crate::record::proto::{self, KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
+use crate::record::{RecordWriter, WriteSummary};
+use crate::scenario::{NoiseLevel, OnUnstable, Scenario, StartFrom};
+
+/// How a run reports progress.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options {
+    /// Show a progress bar on stderr when it is a terminal.
+    pub progress: bool,
+}
+
+/// What a finished run wrote.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    pub path: String,
+    pub samples: u64,
+    pub duration_s: f64,
+    pub revolutions: u64,
+    /// Samples with at least one probe outside its linear range or the ADC range.
+    pub clipped_samples: u64,
+    /// First speed of the profile at which the damped rotor is unstable [Hz].
+    pub unstable_from_hz: Option<f64>,
+    /// Time at which an unstable run was cut short because the tilt left any
+    /// physical range [s].
+    pub ended_early_s: Option<f64>,
+    pub messages: u64,
+    pub bytes: u64,
+}
+
+/// The ground truth of a scenario that does not need the simulation.
+#[derive(Debug, Clone, Serialize)]
+pub struct Truth {
+    pub crack_model: CrackModel,
+    pub depth_pct: f64,
+    pub location_mm: f64,
+    pub location_pct: f64,
+    pub c45: String,
+    pub resonance_2x_hz: f64,
+    pub peak_2x_rad: f64,
+    pub peak_2x_speed_hz: f64,
+    pub tilt_rad_rms: f64,
+    pub gap_um_rms: f64,
+    pub voltage_mv_rms: f64,
+    pub seed: u64,
+}
+
+fn probe_array(s: &Scenario) -> Result<ProbeArray> {
+    ProbeArray::new(
+        s.probes.radius,
+        s.probes.angles,
+        s.probes.gap,
+        s.probes.sensitivity,
+        s.probes.linear_range,
+    )
+}
+
+/// The noise figures of a scenario, in all three units.
+pub fn noise_figures(s: &Scenario) -> Result<NoiseFigures> {
+    let level = match s.noise.level {
+        NoiseLevel::TiltRadRms(v) => crate::daq::NoiseLevel::TiltRadRms(v),
+        NoiseLevel::GapMRms(v) => crate::daq::NoiseLevel::GapMRms(v),
+        NoiseLevel::VoltageVRms(v) => crate::daq::NoiseLevel::VoltageVRms(v),
+    };
+    Ok(NoiseFigures::new(level, &probe_array(s)?))
+}
+
+/// The truth of a scenario from the model alone (for manifests and scoring).
+pub fn truth(s: &Scenario) -> Result<Truth> {
+    let rotor = Rotor::new(&s.rig, &s.crack)?;
+    let peak = rotor.peak_2x();
+    let nf = noise_figures(s)?;
+    let c = &s.crack;
+    Ok(Truth {
+        crack_model: c.model,
+        depth_pct: c.depth_pct(),
+        location_mm: c.location_mm(),
+        location_pct: 100.0 * c.location / s.rig.shaft_length,
+        c45: c.convention.name().to_string(),
+        resonance_2x_hz: rotor.resonance_2x_hz(),
+        peak_2x_rad: peak.map_or(f64::NAN, |p| p.magnitude_rad),
+        peak_2x_speed_hz: peak.map_or(f64::NAN, |p| p.speed_hz),
+        tilt_rad_rms: nf.tilt_rad_rms,
+        gap_um_rms: nf.gap_m_rms * 1e6,
+        voltage_mv_rms: nf.voltage_v_rms * 1e3,
+        seed: s.seed,
+    })
+}
+
+/// First speed of the profile [Hz] at which the damped rotor is unstable.
+pub fn first_unstable_speed(rotor: &Rotor, s: &Scenario) -> Option<f64> {
+    let profile = s.profile();
+    let (lo, hi) = (profile.min_speed_hz(), profile.max_speed_hz());
+    let mut speeds: Vec<f64> = (0..=200)
+        .map(|i| lo + (hi - lo) * i as f64 / 200.0)
+        .collect();
+    speeds.extend(
+        profile
+            .segments()
+            .iter()
+            .flat_map(|g| [g.speed_hz_start, g.speed_hz_end]),
+    );
+    speeds.sort_by(f64::total_cmp);
+    speeds.into_iter().find(|&n| !rotor.stability(n).stable)
+}
+
+/// A number for a metadata value: rounded to 12 significant digits, so that
+/// unit conversions print as the values the user wrote (10.2, not
+/// 10.200000000000001).
+fn edge(x: f64) -> String {
+    format!("{:.11e}", x)
+        .parse::<f64>()
+        .map_or_else(|_| x.to_string(), |v| v.to_string())
+}
+
+/// The calibration and rig scalars a monitoring system knows: everything
+/// the analyzer may read. The crack is not here (see [`truth_metadata`]).
+pub fn rig_metadata(s: &Scenario) -> Result<BTreeMap<String, String>> {
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    put(
+        "software",
+        format!("crackrig {}", env!("CARGO_PKG_VERSION")),
+    );
+    put("scenario.name", s.name.clone());
+    put("seed", s.seed.to_string());
+    let rig = serde_json::to_value(s.rig.table()).map_err(|e| Error::Model(e.to_string()))?;
+    if let serde_json::Value::Object(o) = rig {
+        for (k, v) in o {
+            let text = match (&v, v.as_f64()) {
+                (serde_json::Value::String(t), _) => t.clone(),
+                (_, Some(x)) => edge(x),
+                _ => v.to_string(),
+            };
+            put(&format!("rig.{k}"), text);
+        }
+    }
+    let p = &s.probes;
+    put("probes.radius_mm", edge(p.radius * 1e3));
+    put(
+        "probes.angles_deg",
+        p.angles
+            .iter()
+            .map(|a| edge(a.to_degrees()))
+            .collect::<Vec<_>>()
+            .join(","),
+    );
+    put("probes.gap_mm", edge(p.gap * 1e3));
+    put("probes.sensitivity_v_per_mm", edge(p.sensitivity * 1e-3));
+    put(
+        "probes.linear_range_mm",
+        format!(
+            "{},{}",
+            edge(p.linear_range.0 * 1e3),
+            edge(p.linear_range.1 * 1e3)
+        ),
+    );
+    put("adc.bits", s.noise.adc_bits.to_string());
+    put(
+        "adc.range_v",
+        format!("{},{}", s.noise.adc_range.0, s.noise.adc_range.1),
+    );
+    put("daq.sample_rate_hz", s.daq.sample_rate.to_string());
+    put("daq.block_size", s.daq.block_size.to_string());
+    let nf = noise_figures(s)?;
+    put("noise.tilt_rad_rms", edge(nf.tilt_rad_rms));
+    put("noise.gap_um_rms", edge(nf.gap_m_rms * 1e6));
+    put("noise.voltage_mv_rms", edge(nf.voltage_v_rms * 1e3));
+    put("speed.profile", s.speed.name().to_string());
+    put("start_from", s.start_from.name().to_string());
+    Ok(m)
+}
+
+/// The truth as metadata scalars (deleted by tests that check the analyzer
+/// does not look at it).
+pub fn truth_metadata(t: &Truth, s: &Scenario) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    for (k, v) in [
+        ("crack.model", t.crack_model.name().to_string()),
+        ("crack.depth_pct", edge(t.depth_pct)),
+        ("crack.location_mm", edge(t.location_mm)),
+        ("crack.location_pct", t.location_pct.to_string()),
+        ("crack.c45", t.c45.clone()),
+        ("resonance_2x_hz", t.resonance_2x_hz.to_string()),
+        ("peak_2x_rad", t.peak_2x_rad.to_string()),
+        ("peak_2x_speed_hz", t.peak_2x_speed_hz.to_string()),
+        (
+            "imbalance.mass_eccentricity_kg_m",
+            s.imbalance.mass_eccentricity.to_string(),
+        ),
+        ("imbalance.phase_deg", edge(s.imbalance.phase.to_degrees())),
+    ] {
+        m.insert(k.to_string(), v);
+    }
+    m
+}
+
+/// Simulates `scenario` and writes the recording to `out` (under a
+/// temporary name until complete).
+pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSummary> {
+    let s = scenario;
+    let rotor = Rotor::new(&s.rig, &s.crack)?;
+    let unstable_from = first_unstable_speed(&rotor, s);
+    if let (Some(n), OnUnstable::Error) = (unstable_from, s.on_unstable) {
+        let rate = rotor.stability(n).max_growth_rate;
+        return Err(Error::Model(format!(
+            "the rotor is unstable from {n:.2} Hz on (a forward mode grows at {rate:.3} 1/s: rotating damping above \
+             the forward critical speed); keep the profile below {n:.2} Hz or set run.on_unstable = \"record\""
+        )));
+    }
+    let profile = s.profile();
+    let fs = s.daq.sample_rate;
+    let total = (profile.duration_s() * fs).floor() as u64 + 1;
+    let probes = probe_array(s)?;
+    let chain = ProbeChain::new(
+        probes.clone(),
+        Adc::new(s.noise.adc_bits, s.noise.adc_range)?,
+    );
+    let nf = noise_figures(s)?;
+    let mut noise = NoiseSource::new(s.seed, nf.voltage_v_rms);
+    let truth = truth(s)?;
+
+    let mut w = RecordWriter::create(out)?;
+    w.metadata("crackrig", &rig_metadata(s)?)?;
+    w.metadata("truth", &truth_metadata(&truth, s))?;
+    w.truth_crack(&TruthCrack {
+        timestamp: Some(proto::timestamp_from_ns(0)),
+        model: truth.crack_model.name().to_string(),
+        depth_pct: truth.depth_pct,
+        location_mm: truth.location_mm,
+        location_pct: truth.location_pct,
+        c45: truth.c45.clone(),
+        resonance_2x_hz: truth.resonance_2x_hz,
+        peak_2x_rad: truth.peak_2x_rad,
+        peak_2x_speed_hz: truth.peak_2x_speed_hz,
+    })?;
+
+    let mut stepper = Stepper::new(&rotor, s.imbalance, fs, &profile);
+    let n0 = profile.speed_hz_at(0.0);
+    let mut y = match s.start_from {
+        StartFrom::Steady => steady_initial_state(&rotor, s.imbalance, n0, 0.0),
+        StartFrom::Rest => StateVector::zeros(),
+    };
+    let mut blocks = BlockBuilder::new(s.daq.block_size, 0);
+    let mut keyphasor = Keyphasor::new();
+    let mut tracker = RevolutionTracker::with_capacity((fs / n0.max(1.0)) as usize + 8);
+    let decimation = s.daq.truth_decimation().max(1) as u64;
+    let bar = progress_bar(opts, total);
+    let (mut clipped_total, mut revolutions) = (0u64, 0u64);
+    let (mut t_prev, mut theta_prev) = (0.0, 0.0);
+    let mut ended_early = None;
+    let mut samples = 0u64;
+    for k in 0..total {
+        let t = k as f64 / fs;
+        let kin = profile.at(t);
+        let (sn, cs) = kin.angle.sin_cos();
+        let tilt = [cs * y[2] - sn * y[3], sn * y[2] + cs * y[3]];
+        let r2 = tilt[0] * tilt[0] + tilt[1] * tilt[1];
+        if r2.is_nan() || r2 > 0.01 {
+            // Only an unstable run recorded on purpose gets here (NaN too):
+            // 0.1 rad is far outside the probes' range; the run is cut, and
+            // says so.
+            ended_early = Some(t);
+            break;
+        }
+        // Instruments.
+        let sample = chain.acquire(tilt, 0.0, noise.sample());
+        let clipped = sample.clipped;
+        if clipped.iter().any(|&c| c) {
+            clipped_total += 1;
+        }
+        // Monitoring side: tilts back from the recorded volts.
+        let gaps = sample.volts.map(|v| probes.gap_from_voltage(f64::from(v)));
+        if let Some(rec) = probes.tilts_from_gaps(gaps, clipped.map(|c| !c)) {
+            tracker.push(t, rec);
+        }
+        if k > 0
+            && let Some((rev, t_pulse)) = keyphasor.push(t_prev, theta_prev, t, kin.angle)
+        {
+            w.keyphasor(&KeyphasorPulse {
+                timestamp: Some(proto::timestamp_from_s(t_pulse)),
+                revolution: rev,
+                time_s: t_pulse,
+            })?;
+            if let Some(r) = tracker.pulse(rev, t_pulse) {
+                revolutions += 1;
+                w.revolution(&Revolution {
+                    timestamp: Some(proto::timestamp_from_s(r.end_s)),
+                    revolution: r.revolution,
+                    speed_hz: r.speed_hz,
+                    tilt_1x_rad: r.x1.amplitude(),
+                    tilt_1x_phase_deg: r.x1.phase_lag_deg(),
+                    tilt_2x_rad: r.x2.amplitude(),
+                    tilt_2x_phase_deg: r.x2.phase_lag_deg(),
+                    tilt_2x_forward_rad: r.x2.forward().norm(),
+                    tilt_2x_backward_rad: r.x2.backward().norm(),
+                    tilt_xi_mean_rad: r.mean_tilt[0],
+                    tilt_eta_mean_rad: r.mean_tilt[1],
+                })?;
+            }
+        }
+        if let Some(b) = blocks.push(sample.volts, clipped) {
+            write_block(&mut w, &b, fs)?;
+            blocks.recycle(b);
+            bar.set_position(k);
+        }
+        if k % decimation == 0 {
+            let speed_hz = crate::dynamics::rad_to_hz(kin.speed);
+            w.truth_state(&TruthState {
+                timestamp: Some(proto::timestamp_from_s(t)),
+                speed_hz,
+                angle_rad: kin.angle,
+                tilt_xi_rad: tilt[0],
+                tilt_eta_rad: tilt[1],
+                tilt_2x_steady_rad: rotor.tilt_2x_amplitude(speed_hz),
+                stable: unstable_from.is_none_or(|n| speed_hz < n),
+            })?;
+        }
+        y = stepper.step_at(&profile, k, &y, cs, sn);
+        t_prev = t;
+        theta_prev = kin.angle;
+        samples += 1;
+    }
+    if let Some(b) = blocks.flush() {
+        write_block(&mut w, &b, fs)?;
+    }
+    bar.finish_and_clear();
+    let duration_s = samples.saturating_sub(1) as f64 / fs;
+    let truth_doc = serde_json::json!({
+        "truth": truth,
+        "scenario": s.name,
+        "software": format!("crackrig {}", env!("CARGO_PKG_VERSION")),
+        "samples": samples,
+        "duration_s": duration_s,
+        "clipped_samples": clipped_total,
+        "unstable_from_hz": unstable_from,
+        "ended_early_s": ended_early,
+        "segments": profile.segments().iter().map(|g| serde_json::json!({
+            "kind": format!("{:?}", g.kind).to_lowercase(),
+            "start_s": g.start_s,
+            "end_s": g.end_s,
+            "speed_hz_start": g.speed_hz_start,
+            "speed_hz_end": g.speed_hz_end,
+        })).collect::<Vec<_>>(),
+    });
+    let truth_text =
+        serde_json::to_string_pretty(&truth_doc).map_err(|e| Error::Model(e.to_string()))?;
+    w.attachment("scenario.toml", "application/toml", s.text.as_bytes())?;
+    w.attachment(
+        "scenario-effective.toml",
+        "application/toml",
+        s.to_toml().as_bytes(),
+    )?;
+    w.attachment("truth.json", "application/json", truth_text.as_bytes())?;
+    let summary: WriteSummary = w.finish()?;
+    Ok(RunSummary {
+        path: out.display().to_string(),
+        samples,
+        duration_s,
+        revolutions,
+        clipped_samples: clipped_total,
+        unstable_from_hz: unstable_from,
+        ended_early_s: ended_early,
+        messages: summary.total_messages(),
+        bytes: summary.bytes,
+    })
+}
+
+fn write_block(w: &mut RecordWriter, b: &crate::daq::Block, fs: f64) -> Result<()> {
+    w.probes(&ProbeBlock {
+        timestamp: Some(proto::timestamp_from_s(b.first_sample as f64 / fs)),
+        first_sample: b.first_sample,
+        sample_rate_hz: fs,
+        probe_a: b.probe_a.clone(),
+        probe_b: b.probe_b.clone(),
+        probe_c: b.probe_c.clone(),
+        clipped_samples: b.clipped,
+    })
+}
+
+fn progress_bar(opts: &Options, total: u64) -> indicatif::ProgressBar {
+    if opts.progress && std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} simulating [{bar:40}] {percent:>3}% eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}

@@ -1,5 +1,5 @@
-//! `crackrig`: the rotor model, and (in later commands) simulation and
-//! replay. Parses arguments, then calls the library.
+//! `crackrig`: the rotor model, run-up simulation into MCAP recordings and
+//! datasets, and recording info. Parses arguments, then calls the library.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,7 +10,9 @@ use crackrig::crack::{C45Convention, Crack, CrackModel};
 use crackrig::dynamics::{Rotor, Whirl};
 use crackrig::report::ModelReport;
 use crackrig::rig::rig_from_arg;
-use crackrig::{figures, maps};
+use crackrig::scenario::{Scenario, Sweep, parse_override};
+use crackrig::simulate::Options;
+use crackrig::{dataset, figures, maps};
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +35,57 @@ enum Command {
     Map(MapArgs),
     /// Crack depth/location pairs with one 2X resonance speed, and the 2X peak along them (Figs. 10, 11)
     Locus(LocusArgs),
+    /// Simulate a run-up into three probe voltages, keyphasor and truth, written as MCAP
+    Simulate(SimulateArgs),
+    /// Simulate every case of a sweep file into a dataset directory with a manifest
+    Sweep(SweepArgs),
+    /// Channels, counts, duration, scenario and truth of a recording
+    Info(InfoArgs),
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// Scenario file (see scenarios/gfc-40pct-6mm-runup.toml for every key)
+    scenario: PathBuf,
+    /// Output file [default: NAME.mcap with the scenario's name]
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Override a scenario value, e.g. --set crack.depth_pct=30 (repeatable)
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Replace the output file if it exists
+    #[arg(long)]
+    force: bool,
+    /// Print the run summary as JSON
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    /// Sweep file (see scenarios/noise-study.toml)
+    sweep: Option<PathBuf>,
+    /// Dataset directory
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Worker threads (0 = all cores)
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Write only shard K of N (cases with index % N == K - 1), e.g. 2/8
+    #[arg(long, default_value = "1/1")]
+    shard: String,
+    /// Join the shard manifests of the output directory into manifest.csv
+    #[arg(long)]
+    merge: bool,
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    /// Recording (.mcap)
+    file: PathBuf,
+    /// Print JSON
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -146,7 +199,97 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Campbell(a) => campbell(a),
         Command::Map(a) => map(a),
         Command::Locus(a) => locus(a),
+        Command::Simulate(a) => simulate(a),
+        Command::Sweep(a) => sweep(a),
+        Command::Info(a) => info(a),
     }
+}
+
+fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
+    let overrides = a
+        .set
+        .iter()
+        .map(|s| parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let scenario = Scenario::from_file(&a.scenario, &overrides)?;
+    let out = a
+        .output
+        .unwrap_or_else(|| PathBuf::from(format!("{}.mcap", scenario.name)));
+    if out.exists() && !a.force {
+        anyhow::bail!(
+            "{} exists: choose another -o or pass --force to replace it",
+            out.display()
+        );
+    }
+    let t0 = std::time::Instant::now();
+    let summary = crackrig::simulate::simulate(&scenario, &out, &Options { progress: true })?;
+    let wall = t0.elapsed().as_secs_f64();
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(());
+    }
+    println!(
+        "wrote {}: {:.1} s at {} Hz ({} samples, {} revolutions), {} messages, {:.1} MB in {:.2} s ({:.0}x real time)",
+        out.display(),
+        summary.duration_s,
+        scenario.daq.sample_rate,
+        summary.samples,
+        summary.revolutions,
+        summary.messages,
+        summary.bytes as f64 / 1e6,
+        wall,
+        summary.duration_s / wall
+    );
+    if summary.clipped_samples > 0 {
+        println!(
+            "{} samples clipped (a probe outside its linear range or the ADC range)",
+            summary.clipped_samples
+        );
+    }
+    if let Some(n) = summary.unstable_from_hz {
+        println!(
+            "unstable from {n:.2} Hz on: recorded as asked (run.on_unstable = \"record\"), truth marks it"
+        );
+    }
+    if let Some(t) = summary.ended_early_s {
+        println!("the response left the probes' range at {t:.3} s: the run ends there");
+    }
+    Ok(())
+}
+
+fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+    if a.merge {
+        let out = dataset::merge_manifests(&a.output)?;
+        println!("wrote {}", out.display());
+        return Ok(());
+    }
+    let Some(path) = &a.sweep else {
+        anyhow::bail!("give a sweep file (or --merge to join shard manifests)");
+    };
+    let sweep = Sweep::from_file(path)?;
+    let shard = dataset::Shard::parse(&a.shard)?;
+    let t0 = std::time::Instant::now();
+    let s = dataset::run_sweep(&sweep, &a.output, a.jobs, shard, true)?;
+    println!(
+        "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}",
+        sweep.name,
+        s.cases,
+        s.written,
+        s.skipped,
+        t0.elapsed().as_secs_f64(),
+        s.manifest
+    );
+    Ok(())
+}
+
+fn info(a: InfoArgs) -> anyhow::Result<()> {
+    let i = crackrig::record::info(&a.file)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&i)?);
+    } else {
+        print!("{}", i.text());
+    }
+    Ok(())
 }
 
 fn rotor(a: &CrackArgs) -> anyhow::Result<Rotor> {

@@ -10,6 +10,7 @@
 pub mod harmonic;
 pub mod integrate;
 pub mod modal;
+pub mod stepper;
 
 use nalgebra::Matrix4;
 use std::f64::consts::PI;

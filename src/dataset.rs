@@ -1,0 +1,278 @@
+//! Datasets: a sweep written as one recording per case plus `manifest.csv`
+//! (case id, file, every factor, seed and the truth), in parallel across
+//! cores, resumable and shardable.
+//!
+//! Resuming: a case whose file exists and opens as a complete recording is
+//! skipped; everything else is (re)written, so rerunning an interrupted
+//! sweep completes it. Sharding: `--shard K/N` takes the cases with
+//! `index % N == K - 1`, so N machines under any batch scheduler write
+//! disjoint parts; each writes `manifest-K-of-N.csv`, and `--merge` joins
+//! the shard manifests into `manifest.csv` in case order. Every case's
+//! bytes depend only on its scenario, never on the job count or shard.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::cli::{write_atomically, write_csv};
+use crate::error::{Error, Result};
+use crate::record::Recording;
+use crate::scenario::{Case, Sweep};
+use crate::simulate::{Options, simulate, truth};
+
+/// A part of a sweep: shard `index` (1-based) of `count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub const ALL: Shard = Shard { index: 1, count: 1 };
+
+    /// Parses `K/N` with 1 <= K <= N.
+    pub fn parse(text: &str) -> Result<Shard> {
+        let bad = || Error::range("--shard", text, "expects K/N with 1 <= K <= N, e.g. 2/8");
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if k == 0 || n == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Shard { index: k, count: n })
+    }
+
+    fn takes(&self, case: &Case) -> bool {
+        case.index % self.count == self.index - 1
+    }
+
+    /// The manifest this shard writes.
+    pub fn manifest_name(&self) -> String {
+        if self.count == 1 {
+            "manifest.csv".into()
+        } else {
+            format!("manifest-{}-of-{}.csv", self.index, self.count)
+        }
+    }
+}
+
+/// One row of `manifest.csv`.
+#[derive(Debug, Clone, Serialize)]
+struct Row {
+    case_index: usize,
+    case_id: String,
+    file: String,
+    seed: u64,
+    replicate: u32,
+    /// The case's factor levels, `key=value` joined by `;` (also spread into
+    /// their own columns by [`write_manifest`]).
+    factors: String,
+    crack_model: String,
+    depth_pct: f64,
+    location_mm: f64,
+    location_pct: f64,
+    resonance_2x_hz: f64,
+    peak_2x_rad: f64,
+    peak_2x_speed_hz: f64,
+    tilt_rad_rms: f64,
+    gap_um_rms: f64,
+    voltage_mv_rms: f64,
+}
+
+/// What a sweep run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepSummary {
+    pub cases: usize,
+    pub written: u64,
+    pub skipped: u64,
+    pub manifest: String,
+}
+
+fn is_complete(path: &Path) -> bool {
+    Recording::open(path).is_ok_and(|r| r.is_complete())
+}
+
+/// Runs the cases of `sweep` that `shard` takes into `dir` with `jobs`
+/// threads (0 = all cores).
+pub fn run_sweep(
+    sweep: &Sweep,
+    dir: &Path,
+    jobs: usize,
+    shard: Shard,
+    progress: bool,
+) -> Result<SweepSummary> {
+    sweep.validate_all()?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let cases: Vec<Case> = sweep
+        .cases()
+        .into_iter()
+        .filter(|c| shard.takes(c))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| Error::Model(format!("cannot start {jobs} worker threads: {e}")))?;
+    let bar = if progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(cases.len() as u64).with_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {pos}/{len} cases [{bar:40}] eta {eta} {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let (written, skipped) = (AtomicU64::new(0), AtomicU64::new(0));
+    let rows: Vec<Result<Row>> = pool.install(|| {
+        cases
+            .par_iter()
+            .map(|case| {
+                let scenario = sweep.scenario(case)?;
+                let file = format!("{}.mcap", case.id);
+                let path = dir.join(&file);
+                if is_complete(&path) {
+                    skipped.fetch_add(1, Ordering::Relaxed);
+                } else {
+                    simulate(&scenario, &path, &Options { progress: false })
+                        .map_err(|e| Error::Model(format!("case {}: {e}", case.id)))?;
+                    written.fetch_add(1, Ordering::Relaxed);
+                }
+                bar.inc(1);
+                let t = truth(&scenario)?;
+                Ok(Row {
+                    case_index: case.index,
+                    case_id: case.id.clone(),
+                    file,
+                    seed: case.seed,
+                    replicate: case.replicate,
+                    factors: case
+                        .factors
+                        .iter()
+                        .map(|(k, v)| format!("{k}={v}"))
+                        .collect::<Vec<_>>()
+                        .join(";"),
+                    crack_model: t.crack_model.name().into(),
+                    depth_pct: t.depth_pct,
+                    location_mm: t.location_mm,
+                    location_pct: t.location_pct,
+                    resonance_2x_hz: t.resonance_2x_hz,
+                    peak_2x_rad: t.peak_2x_rad,
+                    peak_2x_speed_hz: t.peak_2x_speed_hz,
+                    tilt_rad_rms: t.tilt_rad_rms,
+                    gap_um_rms: t.gap_um_rms,
+                    voltage_mv_rms: t.voltage_mv_rms,
+                })
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
+    let manifest = dir.join(shard.manifest_name());
+    write_csv(&manifest, &rows)?;
+    Ok(SweepSummary {
+        cases: cases.len(),
+        written: written.into_inner(),
+        skipped: skipped.into_inner(),
+        manifest: manifest.display().to_string(),
+    })
+}
+
+/// Joins the shard manifests in `dir` into `manifest.csv`, in case order,
+/// checking that no case is missing or repeated.
+pub fn merge_manifests(dir: &Path) -> Result<PathBuf> {
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("manifest-") && n.ends_with(".csv"))
+        })
+        .collect();
+    parts.sort();
+    if parts.is_empty() {
+        return Err(Error::Model(format!(
+            "{}: no manifest-K-of-N.csv files to merge",
+            dir.display()
+        )));
+    }
+    let mut header: Option<csv::StringRecord> = None;
+    let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
+    for p in &parts {
+        let mut r = csv::Reader::from_path(p).map_err(|e| Error::Parse {
+            context: p.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let h = r
+            .headers()
+            .map_err(|e| Error::Parse {
+                context: p.display().to_string(),
+                message: e.to_string(),
+            })?
+            .clone();
+        if header.as_ref().is_some_and(|x| *x != h) {
+            return Err(Error::Parse {
+                context: p.display().to_string(),
+                message: "its columns differ from the other shards' manifests".into(),
+            });
+        }
+        header = Some(h);
+        for rec in r.records() {
+            let rec = rec.map_err(|e| Error::Parse {
+                context: p.display().to_string(),
+                message: e.to_string(),
+            })?;
+            let idx: usize =
+                rec.get(0)
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| Error::Parse {
+                        context: p.display().to_string(),
+                        message: "a row without a case_index".into(),
+                    })?;
+            rows.push((idx, rec));
+        }
+    }
+    rows.sort_by_key(|r| r.0);
+    for w in rows.windows(2) {
+        if w[0].0 == w[1].0 {
+            return Err(Error::Model(format!(
+                "case {} appears in two shard manifests",
+                w[0].0
+            )));
+        }
+    }
+    let out = dir.join("manifest.csv");
+    let header = header.unwrap_or_default();
+    write_atomically(&out, |tmp| {
+        let mut w = csv::Writer::from_path(tmp).map_err(|e| Error::Model(e.to_string()))?;
+        w.write_record(&header)
+            .map_err(|e| Error::Model(e.to_string()))?;
+        for (_, r) in &rows {
+            w.write_record(r).map_err(|e| Error::Model(e.to_string()))?;
+        }
+        w.flush().map_err(|e| Error::io(tmp, e))
+    })?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_cases() {
+        assert_eq!(Shard::parse("2/8").unwrap(), Shard { index: 2, count: 8 });
+        for bad in ["0/4", "5/4", "x", "1/0", "1-4"] {
+            assert!(
+                Shard::parse(bad)
+                    .unwrap_err()
+                    .to_string()
+                    .contains("--shard")
+            );
+        }
+    }
+}

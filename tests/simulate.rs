@@ -1,0 +1,375 @@
+//! The virtual rig end to end: scenario -> simulation -> MCAP -> reader.
+//! Checks against independent numbers: harmonic balance for the steady 2X,
+//! the requested noise RMS, the simulated tilts behind the probe voltages,
+//! byte-identical reruns, and clear refusals of bad input.
+
+use std::f64::consts::PI;
+use std::path::Path;
+use std::process::Command;
+
+use crackrig::Rotor;
+use crackrig::daq::ProbeArray;
+use crackrig::record::{Decoded, Recording};
+use crackrig::scenario::Scenario;
+use crackrig::simulate::{Options, simulate};
+use nalgebra::Complex;
+
+type C64 = Complex<f64>;
+
+fn scenario(overrides: &[(&str, &str)]) -> Scenario {
+    let o: Vec<(String, String)> = overrides
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    Scenario::from_file(Path::new("fixtures/tiny-gfc.toml"), &o).unwrap()
+}
+
+/// Probe volts of a recording, in sample order.
+fn volts(path: &Path) -> Vec<[f32; 3]> {
+    let rec = Recording::open(path).unwrap();
+    let mut out = Vec::new();
+    for m in rec.messages() {
+        if let Decoded::Probes(b) = m.unwrap().decode().unwrap() {
+            assert_eq!(b.first_sample as usize, out.len());
+            for i in 0..b.probe_a.len() {
+                out.push([b.probe_a[i], b.probe_b[i], b.probe_c[i]]);
+            }
+        }
+    }
+    out
+}
+
+fn probes(s: &Scenario) -> ProbeArray {
+    let p = &s.probes;
+    ProbeArray::new(p.radius, p.angles, p.gap, p.sensitivity, p.linear_range).unwrap()
+}
+
+/// Tilts rebuilt from recorded volts.
+fn tilts(s: &Scenario, v: &[[f32; 3]]) -> Vec<[f64; 2]> {
+    let p = probes(s);
+    v.iter()
+        .map(|x| {
+            p.tilts_from_gaps(x.map(|v| p.gap_from_voltage(f64::from(v))), [true; 3])
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn constant_speed_2x_from_the_probes_matches_harmonic_balance() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = scenario(&[
+        ("noise.tilt_rad_rms", "0"),
+        ("noise.adc_bits", "0"),
+        ("speed.duration_s", "4.0"),
+    ]);
+    let path = dir.path().join("run.mcap");
+    simulate(&s, &path, &Options::default()).unwrap();
+    let tl = tilts(&s, &volts(&path));
+    let fs = s.daq.sample_rate;
+    let n: f64 = 53.9;
+    // Whole revolutions at the end of the run (the run starts steady).
+    let revs = (3.0 * n).floor();
+    let count = (revs / n * fs).round() as usize;
+    let start = tl.len() - 1 - count;
+    let mut f2 = C64::ZERO;
+    for (j, t) in tl[start..start + count].iter().enumerate() {
+        let time = (start + j) as f64 / fs;
+        let z = C64::new(t[0], t[1]);
+        f2 += z * C64::from_polar(1.0, -2.0 * 2.0 * PI * n * time);
+    }
+    f2 /= count as f64;
+    let rotor = Rotor::new(&s.rig, &s.crack).unwrap();
+    let hb = rotor.steady_state(n).tilt_2x.forward();
+    let err = (f2 - hb).norm() / hb.norm();
+    // Issue 3 asks for 0.1 %; the exact stepper and single-precision volts
+    // give far better, but the sampled DFT over a revolution count that is
+    // whole only to 1/fs leaves ~1e-4.
+    assert!(
+        err < 1e-3,
+        "2X from the probes {f2} vs harmonic balance {hb}: {err:e}"
+    );
+}
+
+#[test]
+fn uncracked_run_has_no_2x_above_the_single_precision_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    // 50 Hz at 2 kHz: exactly 40 samples per revolution, so the DFT over
+    // whole revolutions leaks nothing of the static sag or the 1X into 2X.
+    let s = scenario(&[
+        ("crack.model", "none"),
+        ("noise.tilt_rad_rms", "0"),
+        ("noise.adc_bits", "0"),
+        ("speed.start_hz", "50.0"),
+    ]);
+    let path = dir.path().join("run.mcap");
+    simulate(&s, &path, &Options::default()).unwrap();
+    let tl = tilts(&s, &volts(&path));
+    let n = 50.0;
+    let fs = s.daq.sample_rate;
+    let count = (95.0 / n * fs).round() as usize;
+    let mut f2 = C64::ZERO;
+    for (j, t) in tl[..count].iter().enumerate() {
+        f2 += C64::new(t[0], t[1]) * C64::from_polar(1.0, -4.0 * PI * n * j as f64 / fs);
+    }
+    f2 /= count as f64;
+    // f32 volts near -10 V resolve ~1e-6 V, i.e. ~4e-9 rad of tilt; the 2X
+    // of the cracked rotor here is 3.5e-3 rad.
+    assert!(f2.norm() < 1e-8, "2X of an uncracked rotor: {}", f2.norm());
+}
+
+#[test]
+fn noise_free_voltages_give_back_the_simulated_tilts() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = scenario(&[("noise.tilt_rad_rms", "0"), ("noise.adc_bits", "0")]);
+    let path = dir.path().join("run.mcap");
+    simulate(&s, &path, &Options::default()).unwrap();
+    let tl = tilts(&s, &volts(&path));
+    let rec = Recording::open(&path).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    for m in rec.messages() {
+        if let Decoded::TruthState(ts) = m.unwrap().decode().unwrap() {
+            let t = crackrig::record::proto::timestamp_ns(ts.timestamp.as_ref().unwrap()).unwrap()
+                as f64
+                * 1e-9;
+            let k = (t * s.daq.sample_rate).round() as usize;
+            worst = worst
+                .max((tl[k][0] - ts.tilt_xi_rad).abs())
+                .max((tl[k][1] - ts.tilt_eta_rad).abs());
+            checked += 1;
+        }
+    }
+    assert!(checked > 300);
+    // Bound: half an f32 ulp at 10 V is 4.8e-7 V = 6e-11 m of gap; through
+    // the least squares (sqrt(2/3)/r per probe, three probes) a few nrad.
+    assert!(worst < 5e-9, "worst tilt difference {worst:e} rad");
+}
+
+fn noise_rms(noisy: &Path, clean: &Path) -> f64 {
+    let (a, b) = (volts(noisy), volts(clean));
+    let mut sum = 0.0;
+    for (x, y) in a.iter().zip(&b) {
+        for k in 0..3 {
+            sum += (f64::from(x[k]) - f64::from(y[k])).powi(2);
+        }
+    }
+    (sum / (3 * a.len()) as f64).sqrt()
+}
+
+#[test]
+fn measured_noise_matches_each_way_of_stating_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [("noise.adc_bits", "0"), ("speed.duration_s", "5.0")];
+    let clean_s = scenario(&[base[0], base[1], ("noise.tilt_rad_rms", "0")]);
+    let clean = dir.path().join("clean.mcap");
+    simulate(&clean_s, &clean, &Options::default()).unwrap();
+    let p = probes(&clean_s);
+    for (key, value, volts_rms) in [
+        (
+            "noise.tilt_rad_rms",
+            "2e-5",
+            2e-5 / p.tilt_noise_per_gap_noise() * p.sensitivity,
+        ),
+        ("noise.gap_um_rms", "0.5", 0.5e-6 * p.sensitivity),
+        ("noise.voltage_mv_rms", "3.0", 3e-3),
+    ] {
+        // tiny-gfc states tilt_rad_rms; swap in the way of stating noise under test.
+        let text = std::fs::read_to_string("fixtures/tiny-gfc.toml")
+            .unwrap()
+            .replace(
+                "tilt_rad_rms = 1e-5",
+                &format!("{} = {value}", key.trim_start_matches("noise.")),
+            );
+        let s = Scenario::from_toml(
+            &text,
+            "tiny",
+            &base.map(|(k, v)| (k.to_string(), v.to_string())),
+        )
+        .unwrap();
+        let noisy = dir.path().join("noisy.mcap");
+        simulate(&s, &noisy, &Options::default()).unwrap();
+        let got = noise_rms(&noisy, &clean);
+        // 30000 draws: the RMS estimate's own spread is 0.4 %.
+        assert!(
+            (got / volts_rms - 1.0).abs() < 0.02,
+            "{key} = {value}: measured {got} V, asked {volts_rms} V"
+        );
+    }
+}
+
+#[test]
+fn same_scenario_and_seed_give_identical_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    let s = scenario(&[]);
+    simulate(&s, &a, &Options::default()).unwrap();
+    simulate(&s, &b, &Options::default()).unwrap();
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let c = dir.path().join("c.mcap");
+    simulate(&scenario(&[("seed", "8")]), &c, &Options::default()).unwrap();
+    assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap());
+}
+
+#[test]
+fn the_fixture_recording_is_reproduced_exactly() {
+    // fixtures/tiny-gfc.mcap is what `crackrig simulate fixtures/tiny-gfc.toml`
+    // wrote; regenerate it (and fixtures/tiny-gfc.info.txt) when the output is
+    // meant to change: CRACKRIG_BLESS=1 cargo test --release --test simulate
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tiny-gfc.mcap");
+    simulate(&scenario(&[]), &path, &Options::default()).unwrap();
+    let info = crackrig::record::info(&path)
+        .unwrap()
+        .text()
+        .replace(&path.display().to_string(), "tiny-gfc.mcap");
+    if std::env::var_os("CRACKRIG_BLESS").is_some() {
+        std::fs::copy(&path, "fixtures/tiny-gfc.mcap").unwrap();
+        std::fs::write("fixtures/tiny-gfc.info.txt", &info).unwrap();
+    }
+    let want = std::fs::read("fixtures/tiny-gfc.mcap").unwrap();
+    assert!(want.len() < 1_000_000);
+    assert!(
+        std::fs::read(&path).unwrap() == want,
+        "the recording changed: see the comment above"
+    );
+    assert_eq!(
+        info,
+        std::fs::read_to_string("fixtures/tiny-gfc.info.txt").unwrap()
+    );
+}
+
+fn crackrig(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_crackrig"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn bad_scenarios_fail_by_name_and_leave_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.mcap");
+    let o = out.to_str().unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--set", "crack.dept_pct=30"], &["dept_pct"]),
+        (
+            &["--set", "crack.depth_pct=75"],
+            &["crack.depth_pct", "75", "60"],
+        ),
+        (
+            &["--set", "crack.location_mm=95"],
+            &["crack.location_mm", "95", "88.9"],
+        ),
+        (
+            &["--set", "daq.sample_rate_hz=400"],
+            &["daq.sample_rate_hz", "400", "539"],
+        ),
+        (
+            &["--set", "noise.tilt_rad_rms=-1e-5"],
+            &["noise.tilt_rad_rms", "-0.00001"],
+        ),
+        (&["--set", "depth"], &["--set", "depth"]),
+    ];
+    for (extra, needles) in cases {
+        let mut args = vec!["simulate", "fixtures/tiny-gfc.toml", "-o", o];
+        args.extend_from_slice(extra);
+        let r = crackrig(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{extra:?} should fail");
+        for n in *needles {
+            assert!(err.contains(n), "{extra:?}: {err:?} lacks {n:?}");
+        }
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            0,
+            "{extra:?} left a file"
+        );
+    }
+    let r = crackrig(&["simulate", "fixtures/no-such.toml", "-o", o]);
+    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("no-such.toml"));
+    // An existing output is refused unless --force.
+    std::fs::write(&out, "keep").unwrap();
+    let r = crackrig(&["simulate", "fixtures/tiny-gfc.toml", "-o", o]);
+    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("--force"));
+    assert_eq!(std::fs::read(&out).unwrap(), b"keep");
+}
+
+#[test]
+fn unstable_profiles_stop_or_are_recorded_as_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("u.mcap");
+    // Above the forward critical speed (~108 Hz for this crack).
+    let s = scenario(&[("speed.start_hz", "130.0"), ("daq.sample_rate_hz", "2000")]);
+    let e = simulate(&s, &out, &Options::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unstable") && e.contains("on_unstable"), "{e}");
+    assert!(!out.exists());
+    let s = scenario(&[
+        ("speed.start_hz", "130.0"),
+        ("daq.sample_rate_hz", "2000"),
+        ("run.on_unstable", "record"),
+    ]);
+    let summary = simulate(&s, &out, &Options::default()).unwrap();
+    assert!(summary.unstable_from_hz.is_some());
+    let rec = Recording::open(&out).unwrap();
+    let unstable = rec
+        .messages()
+        .filter_map(|m| match m.unwrap().decode().unwrap() {
+            Decoded::TruthState(t) => Some(!t.stable),
+            _ => None,
+        })
+        .all(|u| u);
+    assert!(unstable);
+}
+
+#[test]
+fn python_mcap_reader_decodes_every_channel_metadata_and_attachment() {
+    // A reader nobody here wrote: the `mcap` package with
+    // `mcap-protobuf-support`, which .ci/run installs with pip.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    simulate(&scenario(&[]), &path, &Options::default()).unwrap();
+    let out = Command::new("python3")
+        .arg("tests/python/check_mcap.py")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let rec = Recording::open(&path).unwrap();
+    for ch in rec.channels() {
+        assert_eq!(
+            v["messages"][&ch.topic].as_u64(),
+            Some(ch.message_count),
+            "{}",
+            ch.topic
+        );
+    }
+    let names: Vec<&str> = v["attachments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"scenario.toml") && names.contains(&"truth.json"),
+        "{names:?}"
+    );
+    let meta: Vec<&str> = v["metadata"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert!(
+        meta.contains(&"crackrig") && meta.contains(&"truth"),
+        "{meta:?}"
+    );
+}
