@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::{write_atomically, write_csv};
+use crate::cli::write_atomically;
 use crate::error::{Error, Result};
 use crate::record::Recording;
 use crate::scenario::{Case, Sweep};
@@ -61,16 +61,15 @@ impl Shard {
 }
 
 /// One row of `manifest.csv`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 struct Row {
     case_index: usize,
     case_id: String,
     file: String,
     seed: u64,
     replicate: u32,
-    /// The case's factor levels, `key=value` joined by `;` (also spread into
-    /// their own columns by [`write_manifest`]).
-    factors: String,
+    /// The case's factor levels (dotted key, TOML value text).
+    levels: Vec<(String, String)>,
     crack_model: String,
     depth_pct: f64,
     location_mm: f64,
@@ -81,6 +80,46 @@ struct Row {
     tilt_rad_rms: f64,
     gap_um_rms: f64,
     voltage_mv_rms: f64,
+}
+
+impl Row {
+    const COLUMNS: [&'static str; 15] = [
+        "case_index",
+        "case_id",
+        "file",
+        "seed",
+        "replicate",
+        "crack_model",
+        "depth_pct",
+        "location_mm",
+        "location_pct",
+        "resonance_2x_hz",
+        "peak_2x_rad",
+        "peak_2x_speed_hz",
+        "tilt_rad_rms",
+        "gap_um_rms",
+        "voltage_mv_rms",
+    ];
+
+    fn fields(&self) -> Vec<String> {
+        vec![
+            self.case_index.to_string(),
+            self.case_id.clone(),
+            self.file.clone(),
+            self.seed.to_string(),
+            self.replicate.to_string(),
+            self.crack_model.clone(),
+            self.depth_pct.to_string(),
+            self.location_mm.to_string(),
+            self.location_pct.to_string(),
+            self.resonance_2x_hz.to_string(),
+            self.peak_2x_rad.to_string(),
+            self.peak_2x_speed_hz.to_string(),
+            self.tilt_rad_rms.to_string(),
+            self.gap_um_rms.to_string(),
+            self.voltage_mv_rms.to_string(),
+        ]
+    }
 }
 
 /// What a sweep run did.
@@ -149,12 +188,7 @@ pub fn run_sweep(
                     file,
                     seed: case.seed,
                     replicate: case.replicate,
-                    factors: case
-                        .factors
-                        .iter()
-                        .map(|(k, v)| format!("{k}={v}"))
-                        .collect::<Vec<_>>()
-                        .join(";"),
+                    levels: case.factors.clone(),
                     crack_model: t.crack_model.name().into(),
                     depth_pct: t.depth_pct,
                     location_mm: t.location_mm,
@@ -172,12 +206,38 @@ pub fn run_sweep(
     bar.finish_and_clear();
     let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
     let manifest = dir.join(shard.manifest_name());
-    write_csv(&manifest, &rows)?;
+    write_manifest(&manifest, sweep, &rows)?;
     Ok(SweepSummary {
         cases: cases.len(),
         written: written.into_inner(),
         skipped: skipped.into_inner(),
         manifest: manifest.display().to_string(),
+    })
+}
+
+/// Writes the manifest: the fixed columns of [`Row`], then one column per
+/// factor (named by its dotted key) holding that case's level.
+fn write_manifest(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
+    let keys: Vec<&str> = sweep.factors.iter().map(|(k, _)| k.as_str()).collect();
+    write_atomically(path, |tmp| {
+        let err = |e: csv::Error| Error::Model(format!("{}: {e}", tmp.display()));
+        let mut w = csv::Writer::from_path(tmp).map_err(err)?;
+        let mut header: Vec<String> = Row::COLUMNS.iter().map(|c| c.to_string()).collect();
+        header.extend(keys.iter().map(|k| k.to_string()));
+        w.write_record(&header).map_err(err)?;
+        for r in rows {
+            let mut rec = r.fields();
+            for k in &keys {
+                let level = r
+                    .levels
+                    .iter()
+                    .find(|(key, _)| key == k)
+                    .map_or("", |(_, v)| v.as_str());
+                rec.push(level.to_string());
+            }
+            w.write_record(&rec).map_err(err)?;
+        }
+        w.flush().map_err(|e| Error::io(tmp, e))
     })
 }
 

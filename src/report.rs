@@ -65,6 +65,8 @@ pub struct ModelReport {
     pub natural_frequencies_at_rest_hz: [f64; 4],
     /// 4x4 at the CoM, SI, rotating frame order uX, uY, gammaX, gammaY.
     pub compliance: [[f64; 4]; 4],
+    /// The state at `--speed-hz`, its fields at the top level of the JSON.
+    #[serde(flatten)]
     pub at_speed: Option<SpeedReport>,
     pub warnings: Vec<String>,
 }

@@ -188,15 +188,15 @@ impl Rig {
     pub fn table(&self) -> RigTable {
         RigTable {
             preset: Some(self.preset.clone()),
-            shaft_diameter_mm: Some(self.shaft_diameter * 1e3),
-            shaft_length_mm: Some(self.shaft_length * 1e3),
-            youngs_modulus_gpa: Some(self.youngs_modulus * 1e-9),
+            shaft_diameter_mm: Some(round_edge(self.shaft_diameter * 1e3)),
+            shaft_length_mm: Some(round_edge(self.shaft_length * 1e3)),
+            youngs_modulus_gpa: Some(round_edge(self.youngs_modulus * 1e-9)),
             poisson_ratio: Some(self.poisson_ratio),
-            notch_width_mm: Some(self.notch_width * 1e3),
+            notch_width_mm: Some(round_edge(self.notch_width * 1e3)),
             rotor_mass_kg: Some(self.rotor_mass),
             polar_inertia_kg_m2: Some(self.polar_inertia),
             transverse_inertia_kg_m2: Some(self.transverse_inertia),
-            com_offset_mm: Some(self.com_offset * 1e3),
+            com_offset_mm: Some(round_edge(self.com_offset * 1e3)),
             damping_beta: Some(self.damping_beta),
             gravity_m_s2: Some(self.gravity),
         }
@@ -252,6 +252,12 @@ impl RigTable {
         rig.validate()?;
         Ok(rig)
     }
+}
+
+/// `x` rounded to 12 significant digits: unit conversions at the edges then
+/// print as the values the user wrote (10.2 mm, not 10.200000000000001).
+pub fn round_edge(x: f64) -> f64 {
+    format!("{x:.11e}").parse().unwrap_or(x)
 }
 
 /// A rig file holds one `[rig]` table.

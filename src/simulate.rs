@@ -37,6 +37,7 @@ use crate::dynamics::stepper::{Stepper, steady_initial_state};
 use crate::error::{Error, Result};
 use crate::record::proto::{self, KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
 use crate::record::{RecordWriter, WriteSummary};
+use crate::rig::round_edge;
 use crate::scenario::{NoiseLevel, OnUnstable, Scenario, StartFrom};
 
 /// How a run reports progress.
@@ -144,9 +145,7 @@ pub fn first_unstable_speed(rotor: &Rotor, s: &Scenario) -> Option<f64> {
 /// unit conversions print as the values the user wrote (10.2, not
 /// 10.200000000000001).
 fn edge(x: f64) -> String {
-    format!("{:.11e}", x)
-        .parse::<f64>()
-        .map_or_else(|_| x.to_string(), |v| v.to_string())
+    round_edge(x).to_string()
 }
 
 /// The calibration and rig scalars a monitoring system knows: everything

@@ -56,7 +56,7 @@ fn model_json_has_the_contract_fields() {
     let c = v["compliance"].as_array().unwrap();
     assert_eq!(c.len(), 4);
     assert!(c.iter().all(|row| row.as_array().unwrap().len() == 4));
-    let s = &v["at_speed"];
+    let s = &v;
     for key in [
         "tilt_2x_rad",
         "tilt_static_rad",
