@@ -63,20 +63,25 @@ pub fn temp_sibling(path: &Path) -> PathBuf {
     path.with_file_name(tmp)
 }
 
-/// Writes `path` through `write`, which receives a temporary path; renames
-/// it into place on success and removes it on failure.
-pub fn write_atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
-        && !dir.is_dir()
-    {
-        return Err(Error::io(
+/// Fails with a clear error if the directory `path` would be written in
+/// does not exist (rather than the bare "No such file" of the create).
+pub fn check_output_dir(path: &Path) -> Result<()> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) if !dir.is_dir() => Err(Error::io(
             dir,
             std::io::Error::new(
                 std::io::ErrorKind::NotFound,
                 "output directory does not exist",
             ),
-        ));
+        )),
+        _ => Ok(()),
     }
+}
+
+/// Writes `path` through `write`, which receives a temporary path; renames
+/// it into place on success and removes it on failure.
+pub fn write_atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
+    check_output_dir(path)?;
     let tmp = temp_sibling(path);
     match write(&tmp) {
         Ok(v) => {

@@ -61,24 +61,14 @@ pub fn shaft_end_compliance(rig: &Rig, section: &CrackSection, location: f64) ->
             let d44 = c44 + l / ei;
             let d14 = c44 * l2 + l * l / (2.0 * ei);
             let d23 = -c55 * l2 - l * l / (2.0 * ei);
-            Matrix4::new(
-                d11,
-                -c45 * l2 * l2,
-                c45 * l2,
-                d14, //
-                -c45 * l2 * l2,
-                d22,
-                d23,
-                -c45 * l2, //
-                c45 * l2,
-                d23,
-                d33,
-                c45, //
-                d14,
-                -c45 * l2,
-                c45,
-                d44,
-            )
+            #[rustfmt::skip]
+            let c = Matrix4::new(
+                d11, -c45 * l2 * l2, c45 * l2, d14,
+                -c45 * l2 * l2, d22, d23, -c45 * l2,
+                c45 * l2, d23, d33, c45,
+                d14, -c45 * l2, c45, d44,
+            );
+            c
         }
         CrackSection::Notch(s) => {
             // Eqs. (11)-(14): Castigliano over three segments, the middle one

@@ -78,36 +78,13 @@ pub struct Integrator {
 
 impl Integrator {
     pub fn new(rotor: &Rotor, imbalance: Imbalance) -> Self {
-        let (m, jp, jt) = (
-            rotor.rig.rotor_mass,
-            rotor.rig.polar_inertia,
-            rotor.rig.transverse_inertia,
-        );
-        let euler1 = Matrix4::new(
-            0.0,
-            -m,
-            0.0,
-            0.0, //
-            m,
-            0.0,
-            0.0,
-            0.0, //
-            0.0,
-            0.0,
-            0.0,
-            -(jt - jp), //
-            0.0,
-            0.0,
-            jt - jp,
-            0.0,
-        );
         Integrator {
             inv_mass: rotor.mass.diagonal().map(|v| 1.0 / v),
             k: rotor.stiffness,
             k0_beta_half: rotor.damping_times_speed(),
             gyro1: rotor.gyro1,
             centripetal1: rotor.centripetal1,
-            euler1,
+            euler1: rotor.euler1,
             weight: rotor.rig.rotor_mass * rotor.rig.gravity,
             imbalance,
         }

@@ -51,6 +51,10 @@ pub struct Rotor {
     pub gyro1: Matrix4<f64>,
     /// Eq. (5) divided by n^2.
     pub centripetal1: Matrix4<f64>,
+    /// The angular-acceleration (Euler) terms of the rotating frame divided
+    /// by n': `m J` on the displacements and `(Jt - Jp) J` on the tilts,
+    /// with J the quarter turn (see [`integrate`]).
+    pub euler1: Matrix4<f64>,
 }
 
 /// The matrices of Eq. (2) at one shaft speed (SI; n in rad/s).
@@ -88,23 +92,19 @@ impl Rotor {
             .ok_or_else(|| Error::Model("the undamaged compliance is singular".into()))?;
         let (m, jp, jt) = (rig.rotor_mass, rig.polar_inertia, rig.transverse_inertia);
         let mass = Matrix4::from_diagonal(&nalgebra::Vector4::new(m, m, jt, jt));
+        #[rustfmt::skip]
         let gyro1 = Matrix4::new(
-            0.0,
-            -2.0 * m,
-            0.0,
-            0.0, //
-            2.0 * m,
-            0.0,
-            0.0,
-            0.0, //
-            0.0,
-            0.0,
-            0.0,
-            jp - 2.0 * jt, //
-            0.0,
-            0.0,
-            -(jp - 2.0 * jt),
-            0.0,
+            0.0, -2.0 * m, 0.0, 0.0,
+            2.0 * m, 0.0, 0.0, 0.0,
+            0.0, 0.0, 0.0, jp - 2.0 * jt,
+            0.0, 0.0, -(jp - 2.0 * jt), 0.0,
+        );
+        #[rustfmt::skip]
+        let euler1 = Matrix4::new(
+            0.0, -m, 0.0, 0.0,
+            m, 0.0, 0.0, 0.0,
+            0.0, 0.0, 0.0, -(jt - jp),
+            0.0, 0.0, jt - jp, 0.0,
         );
         let centripetal1 =
             Matrix4::from_diagonal(&nalgebra::Vector4::new(m, m, -(jp - jt), -(jp - jt)));
@@ -117,6 +117,7 @@ impl Rotor {
             mass,
             gyro1,
             centripetal1,
+            euler1,
         })
     }
 

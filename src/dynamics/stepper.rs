@@ -69,30 +69,8 @@ impl Stepper {
     fn augmented(&self, kin: Kinematics) -> Aug {
         let r = &self.rotor;
         let n = kin.speed.max(1e-9);
-        let (m, jp, jt) = (
-            r.rig.rotor_mass,
-            r.rig.polar_inertia,
-            r.rig.transverse_inertia,
-        );
-        let euler = nalgebra::Matrix4::new(
-            0.0,
-            -m,
-            0.0,
-            0.0, //
-            m,
-            0.0,
-            0.0,
-            0.0, //
-            0.0,
-            0.0,
-            0.0,
-            -(jt - jp), //
-            0.0,
-            0.0,
-            jt - jp,
-            0.0,
-        );
-        let kk = r.stiffness - r.centripetal1 * (n * n) + euler * kin.accel;
+        let m = r.rig.rotor_mass;
+        let kk = r.stiffness - r.centripetal1 * (n * n) + r.euler1 * kin.accel;
         let dg = r.damping(n) + r.gyro1 * n;
         let mut a = Aug::zeros();
         for i in 0..4 {

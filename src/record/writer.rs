@@ -73,17 +73,7 @@ impl RecordWriter {
     /// Creates the file under a temporary sibling name
     /// ([`crate::cli::temp_sibling`]) and registers all schemas and channels.
     pub fn create(path: &Path) -> Result<RecordWriter> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
-            && !dir.is_dir()
-        {
-            return Err(Error::io(
-                dir,
-                std::io::Error::new(
-                    std::io::ErrorKind::NotFound,
-                    "output directory does not exist",
-                ),
-            ));
-        }
+        crate::cli::check_output_dir(path)?;
         let tmp = crate::cli::temp_sibling(path);
         let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
         // From here on, Drop removes `tmp` on any error.
