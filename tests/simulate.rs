@@ -373,3 +373,49 @@ fn python_mcap_reader_decodes_every_channel_metadata_and_attachment() {
         "{meta:?}"
     );
 }
+
+#[test]
+fn dwell_steps_reproduce_the_harmonic_balance_bode_on_the_revolution_channel() {
+    // What a monitoring system computes (/rig/revolution, from noisy
+    // recorded volts) against the model's steady state at each dwell level.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dwell.mcap");
+    let text = std::fs::read_to_string("fixtures/tiny-gfc.toml")
+        .unwrap()
+        .replace(
+            "profile = \"constant\"\nstart_hz = 53.9\nduration_s = 2.0",
+            "profile = \"dwell\"\nspeeds_hz = [53.8, 54.0, 54.2]\nsettle_s = 4.0\nrecord_s = 1.0",
+        );
+    let s = Scenario::from_toml(&text, "dwell", &[]).unwrap();
+    simulate(&s, &path, &Options::default()).unwrap();
+    let rotor = Rotor::new(&s.rig, &s.crack).unwrap();
+    let rec = Recording::open(&path).unwrap();
+    let revs: Vec<(f64, f64)> = rec
+        .messages()
+        .filter_map(|m| {
+            let m = m.unwrap();
+            match m.decode().unwrap() {
+                Decoded::Revolution(r) => Some((m.log_time_ns as f64 * 1e-9, r.tilt_2x_rad)),
+                _ => None,
+            }
+        })
+        .collect();
+    let windows: Vec<_> = s.profile().record_windows().cloned().collect();
+    assert_eq!(windows.len(), 3);
+    for w in windows {
+        let inside: Vec<f64> = revs
+            .iter()
+            .filter(|r| r.0 > w.start_s && r.0 <= w.end_s)
+            .map(|r| r.1)
+            .collect();
+        let mean = inside.iter().sum::<f64>() / inside.len() as f64;
+        let hb = rotor.steady_state(w.speed_hz_start).tilt_2x.amplitude();
+        // 1e-5 rad of tilt noise over ~50 revolutions, and 4 s of settling
+        // (e^-8 of the step's transient): within 0.5 %.
+        assert!(
+            (mean / hb - 1.0).abs() < 5e-3,
+            "{} Hz: {mean:e} vs {hb:e}",
+            w.speed_hz_start
+        );
+    }
+}
