@@ -38,7 +38,7 @@ use crate::error::{Error, Result};
 use crate::record::proto::{self, KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
 use crate::record::{RecordWriter, WriteSummary};
 use crate::rig::round_edge;
-use crate::scenario::{NoiseLevel, OnUnstable, Scenario, StartFrom};
+use crate::scenario::{OnUnstable, Scenario, StartFrom};
 
 /// How a run reports progress.
 #[derive(Debug, Clone, Copy, Default)]
@@ -94,12 +94,7 @@ fn probe_array(s: &Scenario) -> Result<ProbeArray> {
 
 /// The noise figures of a scenario, in all three units.
 pub fn noise_figures(s: &Scenario) -> Result<NoiseFigures> {
-    let level = match s.noise.level {
-        NoiseLevel::TiltRadRms(v) => crate::daq::NoiseLevel::TiltRadRms(v),
-        NoiseLevel::GapMRms(v) => crate::daq::NoiseLevel::GapMRms(v),
-        NoiseLevel::VoltageVRms(v) => crate::daq::NoiseLevel::VoltageVRms(v),
-    };
-    Ok(NoiseFigures::new(level, &probe_array(s)?))
+    Ok(NoiseFigures::new(s.noise.level, &probe_array(s)?))
 }
 
 /// The truth of a scenario from the model alone (for manifests and scoring).

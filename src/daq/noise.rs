@@ -18,10 +18,9 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use super::probes::ProbeArray;
-use crate::error::{Result, check_range};
 
 /// ChaCha streams of the probe noise, one per probe. Streams 0x0100-0x01ff
 /// are reserved for the instruments.
@@ -35,28 +34,9 @@ pub fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {
     rng
 }
 
-/// White probe noise as a user states it, all RMS per probe.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum NoiseLevel {
-    /// Equivalent resolution of each reconstructed tilt component [rad RMS].
-    TiltRadRms(f64),
-    /// Gap noise on every probe [m RMS].
-    GapMRms(f64),
-    /// Voltage noise on every probe output [V RMS].
-    VoltageVRms(f64),
-}
-
-impl NoiseLevel {
-    /// Checks that the level is finite and not negative (0 is noiseless).
-    pub fn check(&self) -> Result<()> {
-        match *self {
-            NoiseLevel::TiltRadRms(x) => check_range("noise.tilt_rad_rms", x, 0.0, 1.0, "rad"),
-            NoiseLevel::GapMRms(x) => check_range("noise.gap_m_rms", x, 0.0, 1e-2, "m"),
-            NoiseLevel::VoltageVRms(x) => check_range("noise.voltage_v_rms", x, 0.0, 100.0, "V"),
-        }
-        .map(|_| ())
-    }
-}
+/// White probe noise as a user states it (the scenario's `[noise]`), all
+/// RMS per probe.
+pub use crate::scenario::NoiseLevel;
 
 /// One noise level stated all three ways, consistent for one probe array.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -171,18 +151,6 @@ mod tests {
             assert!((x.gap_m_rms - a.gap_m_rms).abs() < 1e-15 * a.gap_m_rms);
             assert!((x.tilt_rad_rms - a.tilt_rad_rms).abs() < 1e-15 * a.tilt_rad_rms);
         }
-    }
-
-    #[test]
-    fn levels_are_checked() {
-        assert!(NoiseLevel::GapMRms(0.0).check().is_ok());
-        assert!(NoiseLevel::TiltRadRms(1e-5).check().is_ok());
-        let msg = NoiseLevel::VoltageVRms(-1.0)
-            .check()
-            .unwrap_err()
-            .to_string();
-        assert!(msg.contains("noise.voltage_v_rms"), "{msg}");
-        assert!(NoiseLevel::GapMRms(f64::NAN).check().is_err());
     }
 
     #[test]
