@@ -57,6 +57,16 @@ pub struct AttachmentInfo {
     pub data: Vec<u8>,
 }
 
+/// One schema record: how the messages of the channels that name it are
+/// encoded (for protobuf, `data` is a serialized FileDescriptorSet).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SchemaInfo {
+    pub id: u16,
+    pub name: String,
+    pub encoding: String,
+    pub data: Vec<u8>,
+}
+
 /// A message decoded by its schema name.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Decoded {
@@ -244,6 +254,38 @@ impl Recording {
             }
         })?;
         Ok(out)
+    }
+
+    /// The schema records of the channels, by schema id, with their data:
+    /// what a reader needs to decode the messages without this crate's
+    /// types (replay decodes and re-advertises them). Reads the data section
+    /// only as far as it takes to meet the schema of every channel; schemas
+    /// that no channel names may be missing.
+    pub fn schemas(&self) -> Result<Vec<SchemaInfo>> {
+        let wanted: std::collections::BTreeSet<&str> = self
+            .channels
+            .iter()
+            .map(|c| c.schema_name.as_str())
+            .filter(|n| !n.is_empty())
+            .collect();
+        let mut walker = Walker::new(self, self.data_end);
+        walker.collected = Some(BTreeMap::new());
+        let have_all = |w: &Walker<'_>| {
+            let found = w.collected.as_ref().map_or(0, |c| {
+                c.values()
+                    .filter(|s| wanted.contains(s.name.as_str()))
+                    .count()
+            });
+            found >= wanted.len()
+        };
+        while !have_all(&walker) {
+            match walker.next() {
+                Some(Ok(_)) => {}
+                Some(Err(e)) => return Err(e),
+                None => break,
+            }
+        }
+        Ok(walker.collected.unwrap_or_default().into_values().collect())
     }
 
     /// The messages in file order. A decode or framing error is an `Err`
@@ -729,6 +771,9 @@ struct Walker<'a> {
     /// Channel id and log time of the message yielded last.
     last: (u16, u64),
     done: bool,
+    /// Schema records met so far, with their data, when asked for
+    /// ([`Recording::schemas`]); None keeps message reading from copying them.
+    collected: Option<BTreeMap<u16, SchemaInfo>>,
 }
 
 impl<'a> Walker<'a> {
@@ -743,6 +788,7 @@ impl<'a> Walker<'a> {
             channels: rec.known.clone(),
             last: (0, 0),
             done: false,
+            collected: None,
         }
     }
 
@@ -780,6 +826,7 @@ impl<'a> Walker<'a> {
                 };
                 let at = self.record_at;
                 let index = self.record_index;
+                collect_schema(&mut self.collected, opcode, body);
                 match link(&mut self.schemas, &mut self.channels, opcode, body) {
                     Ok(Some((id, m))) => {
                         self.last = (id, m.log_time_ns);
@@ -823,6 +870,7 @@ impl<'a> Walker<'a> {
                 _ => {
                     self.record_at = next;
                     self.record_index += 1;
+                    collect_schema(&mut self.collected, opcode, body);
                     match link(&mut self.schemas, &mut self.channels, opcode, body) {
                         Ok(Some((id, m))) => {
                             self.last = (id, m.log_time_ns);
@@ -855,6 +903,28 @@ impl Iterator for Walker<'_> {
             self.done = true;
         }
         item
+    }
+}
+
+/// Keeps a copy of a schema record's data, if schemas are being collected.
+fn collect_schema(collected: &mut Option<BTreeMap<u16, SchemaInfo>>, opcode: u8, body: &[u8]) {
+    let Some(collected) = collected.as_mut() else {
+        return;
+    };
+    if opcode != op::SCHEMA {
+        return;
+    }
+    // A schema that does not parse is reported by `link` right after.
+    if let Ok(Record::Schema { header, data }) = parse(opcode, body) {
+        collected.insert(
+            header.id,
+            SchemaInfo {
+                id: header.id,
+                name: header.name,
+                encoding: header.encoding,
+                data: data.into_owned(),
+            },
+        );
     }
 }
 
@@ -1542,6 +1612,31 @@ mod tests {
         let err = m.decode().unwrap_err().to_string();
         assert!(err.contains("/rig/probes message 3"), "{err}");
         assert!(err.contains("crackrig.v1.ProbeBlock"), "{err}");
+    }
+
+    #[test]
+    fn schemas_carry_their_data_in_complete_files_and_prefixes() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        testutil::write_sample(&path, 3000).unwrap();
+        let check = |rec: &Recording| {
+            let schemas = rec.schemas().unwrap();
+            for (_, name) in CHANNELS {
+                let s = schemas
+                    .iter()
+                    .find(|s| s.name == name)
+                    .unwrap_or_else(|| panic!("{name} in {schemas:?}"));
+                assert_eq!(s.encoding, "protobuf");
+                assert_eq!(s.data, crate::record::FILE_DESCRIPTOR_SET);
+            }
+        };
+        check(&Recording::open(&path).unwrap());
+        let data = std::fs::read(&path).unwrap();
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &data[..data.len() * 2 / 3]).unwrap();
+        let prefix = Recording::open_prefix(&cut).unwrap();
+        assert!(!prefix.is_complete());
+        check(&prefix);
     }
 
     #[test]
