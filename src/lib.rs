@@ -14,6 +14,7 @@
 //! - [`daq`]: the virtual rig's instruments: probes, noise, ADC, keyphasor, per-revolution tracking
 //! - [`record`]: the MCAP layout: protobuf schemas, writer, reader
 //! - [`simulate`]: run-ups from scenario to recording; [`dataset`]: sweeps into datasets with a manifest
+//! - [`replay`]: recordings played back in real time to stdout, UDP or a Foxglove WebSocket server
 //! - [`plot`]: charts of all of the above
 //! - [`cli`]: range syntax and output helpers shared by the binaries
 
@@ -28,6 +29,7 @@ pub mod maps;
 pub mod plot;
 pub mod quadrature;
 pub mod record;
+pub mod replay;
 pub mod report;
 pub mod rig;
 pub mod scenario;

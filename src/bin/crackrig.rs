@@ -1,5 +1,6 @@
 //! `crackrig`: the rotor model, run-up simulation into MCAP recordings and
-//! datasets, and recording info. Parses arguments, then calls the library.
+//! datasets, recording info and replay. Parses arguments, then calls the
+//! library.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -41,6 +42,8 @@ enum Command {
     Sweep(SweepArgs),
     /// Channels, counts, duration, scenario and truth of a recording
     Info(InfoArgs),
+    /// Play a recording back in real time to stdout, UDP or a Foxglove WebSocket server
+    Replay(ReplayArgs),
 }
 
 #[derive(Args)]
@@ -86,6 +89,54 @@ struct InfoArgs {
     /// Print JSON
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// Recording (.mcap)
+    file: PathBuf,
+    /// Playback speed: seconds of log time per second of wall time (0.01 to 1000)
+    #[arg(long, default_value_t = 1.0, conflicts_with = "max_rate")]
+    rate: f64,
+    /// No pacing: send as fast as the sink takes the messages
+    #[arg(long)]
+    max_rate: bool,
+    /// Start again from the beginning at the end, until Ctrl-C
+    #[arg(long = "loop")]
+    looping: bool,
+    /// Wall seconds between the end of one loop and the start of the next (0 to 3600)
+    #[arg(long, default_value_t = 0.0, requires = "looping")]
+    delay: f64,
+    /// Skip this many seconds of log time from the recording's first message
+    #[arg(long, default_value_t = 0.0)]
+    start_offset: f64,
+    /// Play only this many seconds of log time (from the start offset)
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Play only topics matching this glob (`/rig/*`) or, after `re:`, regex (repeatable)
+    #[arg(long = "topics", value_name = "PATTERN")]
+    topics: Vec<String>,
+    /// Do not play topics matching this glob or `re:` regex (repeatable)
+    #[arg(long = "exclude-topics", value_name = "PATTERN")]
+    exclude_topics: Vec<String>,
+    /// Also play the ground truth (/truth/...), withheld by default
+    #[arg(long)]
+    include_truth: bool,
+    /// Where to: stdout, udp://HOST:PORT or ws://HOST:PORT (host defaults to 127.0.0.1)
+    #[arg(long, default_value = "stdout")]
+    to: String,
+    /// With --to stdout: ndjson (one JSON object per message) or csv (one row per probe sample)
+    #[arg(long, default_value = "ndjson")]
+    format: String,
+    /// Play the intact prefix of a file that is incomplete (still being written or cut short)
+    #[arg(long)]
+    allow_incomplete: bool,
+    /// With --to ws: start playing once a client has subscribed
+    #[arg(long)]
+    wait_for_subscriber: bool,
+    /// No notes or report on stderr
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -185,7 +236,7 @@ struct LocusArgs {
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
@@ -193,16 +244,45 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Model(a) => model(a),
-        Command::Campbell(a) => campbell(a),
-        Command::Map(a) => map(a),
-        Command::Locus(a) => locus(a),
-        Command::Simulate(a) => simulate(a),
-        Command::Sweep(a) => sweep(a),
-        Command::Info(a) => info(a),
+        Command::Model(a) => model(a)?,
+        Command::Campbell(a) => campbell(a)?,
+        Command::Map(a) => map(a)?,
+        Command::Locus(a) => locus(a)?,
+        Command::Simulate(a) => simulate(a)?,
+        Command::Sweep(a) => sweep(a)?,
+        Command::Info(a) => info(a)?,
+        Command::Replay(a) => return replay(a),
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Exits 130 after Ctrl-C (as shells report SIGINT), 0 otherwise, also when
+/// the consumer closed the pipe.
+fn replay(a: ReplayArgs) -> anyhow::Result<ExitCode> {
+    let opts = crackrig::replay::ReplayOptions {
+        file: a.file,
+        rate: a.rate,
+        max_rate: a.max_rate,
+        looping: a.looping,
+        delay_s: a.delay,
+        start_offset_s: a.start_offset,
+        duration_s: a.duration,
+        topics: a.topics,
+        exclude_topics: a.exclude_topics,
+        include_truth: a.include_truth,
+        allow_incomplete: a.allow_incomplete,
+        to: a.to,
+        format: a.format,
+        wait_for_subscriber: a.wait_for_subscriber,
+        quiet: a.quiet,
+    };
+    let report = crackrig::replay::run(&opts, &mut std::io::stderr())?;
+    Ok(match report.ending {
+        crackrig::replay::Ending::Interrupted => ExitCode::from(130),
+        _ => ExitCode::SUCCESS,
+    })
 }
 
 fn simulate(a: SimulateArgs) -> anyhow::Result<()> {

@@ -1,0 +1,236 @@
+//! Protobuf to JSON for the NDJSON sink, from the schemas embedded in the
+//! file (each channel's FileDescriptorSet) rather than from this crate's
+//! generated types, so a recording from another writer, or from a later
+//! version of the schema, decodes by what it says it holds.
+//!
+//! The JSON is protobuf's canonical mapping (prost-reflect) with three
+//! choices made for pipelines that read it line by line: field names as in
+//! the .proto (`probe_a`, not `probeA`), every field present even at its
+//! default value (`clipped_samples: 0`), and 64-bit integers as JSON numbers
+//! (`first_sample: 500`, exact below 2^53). Timestamps are RFC 3339 strings.
+//! Channels whose messages are already JSON pass through as they are.
+
+use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, SerializeOptions};
+
+use super::Channel;
+use crate::error::{Error, Result};
+
+/// How one channel's messages become JSON.
+#[derive(Debug, Clone)]
+enum Codec {
+    Protobuf(MessageDescriptor),
+    Json,
+}
+
+/// JSON decoders for the channels of a replay, by channel index.
+#[derive(Debug, Clone)]
+pub struct JsonDecoder {
+    codecs: Vec<Codec>,
+    options: SerializeOptions,
+}
+
+impl JsonDecoder {
+    /// Builds a decoder for each channel from its schema, or says which
+    /// channel cannot be decoded and why.
+    pub fn new(channels: &[Channel]) -> Result<JsonDecoder> {
+        let codecs = channels.iter().map(codec).collect::<Result<Vec<_>>>()?;
+        Ok(JsonDecoder {
+            codecs,
+            options: SerializeOptions::new()
+                .use_proto_field_name(true)
+                .skip_default_fields(false)
+                .stringify_64_bit_integers(false),
+        })
+    }
+
+    /// Appends the JSON of one message of channel `index` to `out`.
+    pub fn write_json(
+        &self,
+        index: usize,
+        channel: &Channel,
+        message: &crate::record::RecordMessage,
+        out: &mut Vec<u8>,
+    ) -> Result<()> {
+        let bad = |e: String| Error::Parse {
+            context: format!("{} message {}", channel.topic, message.sequence),
+            message: format!(
+                "not a valid {} (log time {} ns, {} bytes): {e}",
+                channel.schema_name,
+                message.log_time_ns,
+                message.data.len()
+            ),
+        };
+        match &self.codecs[index] {
+            Codec::Protobuf(desc) => {
+                let m = DynamicMessage::decode(desc.clone(), message.data.as_slice())
+                    .map_err(|e| bad(e.to_string()))?;
+                let mut ser = serde_json::Serializer::new(&mut *out);
+                m.serialize_with_options(&mut ser, &self.options)
+                    .map_err(|e| bad(e.to_string()))?;
+            }
+            Codec::Json => {
+                // Re-serialised so that one message is one line whatever its
+                // original layout.
+                let v: serde_json::Value =
+                    serde_json::from_slice(&message.data).map_err(|e| bad(e.to_string()))?;
+                serde_json::to_writer(&mut *out, &v).map_err(|e| bad(e.to_string()))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn codec(c: &Channel) -> Result<Codec> {
+    let refuse = |why: String| Error::Parse {
+        context: format!("topic {}", c.topic),
+        message: format!(
+            "{why}: --format ndjson decodes protobuf and JSON channels only (leave the topic out with --exclude-topics {:?})",
+            c.topic
+        ),
+    };
+    match c.message_encoding.as_str() {
+        "json" => return Ok(Codec::Json),
+        "protobuf" => {}
+        other => return Err(refuse(format!("message encoding {other:?}"))),
+    }
+    if c.schema_encoding != "protobuf" {
+        return Err(refuse(format!(
+            "protobuf messages with a schema of encoding {:?} (expected a protobuf FileDescriptorSet)",
+            c.schema_encoding
+        )));
+    }
+    let pool = DescriptorPool::decode(c.schema_data.as_slice()).map_err(|e| {
+        refuse(format!(
+            "its schema {} is not a valid FileDescriptorSet ({e})",
+            c.schema_name
+        ))
+    })?;
+    let desc = pool.get_message_by_name(&c.schema_name).ok_or_else(|| {
+        refuse(format!(
+            "its schema's FileDescriptorSet does not define the message {}",
+            c.schema_name
+        ))
+    })?;
+    Ok(Codec::Protobuf(desc))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::proto::{self, ProbeBlock, TruthCrack};
+    use crate::record::{FILE_DESCRIPTOR_SET, RecordMessage, SCHEMA_PROBES, SCHEMA_TRUTH_CRACK};
+    use prost::Message as _;
+
+    fn channel(topic: &str, schema: &str) -> Channel {
+        Channel {
+            id: 1,
+            topic: topic.into(),
+            schema_name: schema.into(),
+            schema_encoding: "protobuf".into(),
+            schema_data: FILE_DESCRIPTOR_SET.to_vec(),
+            message_encoding: "protobuf".into(),
+        }
+    }
+
+    fn message(topic: &str, schema: &str, data: Vec<u8>) -> RecordMessage {
+        RecordMessage {
+            topic: topic.into(),
+            log_time_ns: 250_000_000,
+            publish_time_ns: 250_000_000,
+            sequence: 7,
+            data,
+            schema_name: schema.into(),
+        }
+    }
+
+    fn json(ch: &Channel, m: &RecordMessage) -> Result<serde_json::Value> {
+        let d = JsonDecoder::new(std::slice::from_ref(ch))?;
+        let mut out = Vec::new();
+        d.write_json(0, ch, m, &mut out)?;
+        Ok(serde_json::from_slice(&out).unwrap())
+    }
+
+    #[test]
+    fn probe_block_decodes_with_proto_field_names_and_defaults() {
+        let b = ProbeBlock {
+            timestamp: Some(proto::timestamp_from_ns(250_000_000)),
+            first_sample: 500,
+            sample_rate_hz: 2000.0,
+            probe_a: vec![-10.1, -9.9],
+            probe_b: vec![-10.0, -10.0],
+            probe_c: vec![-9.876_543, -10.5],
+            clipped_samples: 0,
+        };
+        let ch = channel("/rig/probes", SCHEMA_PROBES);
+        let v = json(
+            &ch,
+            &message("/rig/probes", SCHEMA_PROBES, b.encode_to_vec()),
+        )
+        .unwrap();
+        assert_eq!(v["first_sample"], 500);
+        assert_eq!(v["sample_rate_hz"], 2000.0);
+        assert_eq!(v["clipped_samples"], 0);
+        assert_eq!(v["timestamp"], "1970-01-01T00:00:00.250Z");
+        let c: Vec<f32> = serde_json::from_value(v["probe_c"].clone()).unwrap();
+        assert_eq!(c, b.probe_c, "f32 values survive exactly");
+    }
+
+    #[test]
+    fn strings_and_doubles_of_truth() {
+        let t = TruthCrack {
+            timestamp: Some(proto::timestamp_from_ns(0)),
+            model: "gfc".into(),
+            depth_pct: 40.0,
+            location_mm: 6.35,
+            ..Default::default()
+        };
+        let ch = channel("/truth/crack", SCHEMA_TRUTH_CRACK);
+        let v = json(
+            &ch,
+            &message("/truth/crack", SCHEMA_TRUTH_CRACK, t.encode_to_vec()),
+        )
+        .unwrap();
+        assert_eq!(v["model"], "gfc");
+        assert_eq!(v["location_mm"], 6.35);
+        assert_eq!(v["peak_2x_rad"], 0.0);
+    }
+
+    #[test]
+    fn bad_bytes_and_bad_schemas_are_errors() {
+        let ch = channel("/rig/probes", SCHEMA_PROBES);
+        let err = json(&ch, &message("/rig/probes", SCHEMA_PROBES, vec![0xff; 3]))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("/rig/probes message 7"), "{err}");
+        assert!(err.contains("not a valid crackrig.v1.ProbeBlock"), "{err}");
+
+        let mut missing = channel("/x", "crackrig.v1.Nope");
+        let err = JsonDecoder::new(std::slice::from_ref(&missing))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("does not define the message crackrig.v1.Nope"),
+            "{err}"
+        );
+        missing.schema_data = vec![1, 2, 3];
+        let err = JsonDecoder::new(std::slice::from_ref(&missing))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("not a valid FileDescriptorSet"), "{err}");
+        missing.message_encoding = "cdr".into();
+        let err = JsonDecoder::new(std::slice::from_ref(&missing))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("message encoding \"cdr\""), "{err}");
+        assert!(err.contains("--exclude-topics \"/x\""), "{err}");
+    }
+
+    #[test]
+    fn json_channels_pass_through_on_one_line() {
+        let mut ch = channel("/j", "");
+        ch.message_encoding = "json".into();
+        ch.schema_encoding = String::new();
+        let v = json(&ch, &message("/j", "", b"{\n \"a\": [1, 2]\n}".to_vec())).unwrap();
+        assert_eq!(v["a"][1], 2);
+    }
+}
