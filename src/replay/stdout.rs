@@ -27,6 +27,15 @@ fn written(r: io::Result<()>) -> Result<Delivery> {
     }
 }
 
+/// Writes `bytes`, flushing at once in a paced replay so that a consumer
+/// sees each message when it is due.
+fn write_out(out: &mut impl Write, bytes: &[u8], flush_each: bool) -> Result<Delivery> {
+    written(
+        out.write_all(bytes)
+            .and_then(|()| if flush_each { out.flush() } else { Ok(()) }),
+    )
+}
+
 /// One JSON object per line per message.
 pub struct NdjsonSink<W: Write> {
     out: W,
@@ -68,14 +77,7 @@ impl<W: Write> Sink for NdjsonSink<W> {
 
     fn send(&mut self, _channel: &Channel, line: &[u8]) -> Result<Delivery> {
         self.bytes += line.len() as u64;
-        let r = self.out.write_all(line).and_then(|()| {
-            if self.flush_each {
-                self.out.flush()
-            } else {
-                Ok(())
-            }
-        });
-        written(r)
+        write_out(&mut self.out, line, self.flush_each)
     }
 
     fn finish(&mut self) -> Result<Delivery> {
@@ -162,14 +164,7 @@ impl<W: Write> Sink for CsvSink<W> {
     }
 
     fn send(&mut self, _channel: &Channel, rows: &[u8]) -> Result<Delivery> {
-        let r = self.out.write_all(rows).and_then(|()| {
-            if self.flush_each {
-                self.out.flush()
-            } else {
-                Ok(())
-            }
-        });
-        written(r)
+        write_out(&mut self.out, rows, self.flush_each)
     }
 
     fn finish(&mut self) -> Result<Delivery> {
