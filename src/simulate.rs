@@ -99,7 +99,11 @@ pub fn noise_figures(s: &Scenario) -> Result<NoiseFigures> {
 
 /// The truth of a scenario from the model alone (for manifests and scoring).
 pub fn truth(s: &Scenario) -> Result<Truth> {
-    let rotor = Rotor::new(&s.rig, &s.crack)?;
+    truth_of(s, &Rotor::new(&s.rig, &s.crack)?)
+}
+
+/// [`truth`] for a scenario whose rotor is already built.
+fn truth_of(s: &Scenario, rotor: &Rotor) -> Result<Truth> {
     let peak = rotor.peak_2x();
     let nf = noise_figures(s)?;
     let c = &s.crack;
@@ -250,7 +254,7 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
     );
     let nf = noise_figures(s)?;
     let mut noise = NoiseSource::new(s.seed, nf.voltage_v_rms);
-    let truth = truth(s)?;
+    let truth = truth_of(s, &rotor)?;
 
     let mut w = RecordWriter::create(out)?;
     w.metadata("crackrig", &rig_metadata(s)?)?;
@@ -331,8 +335,8 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
                 })?;
             }
         }
-        if let Some(b) = blocks.push(sample.volts, clipped) {
-            write_block(&mut w, &b, fs)?;
+        if let Some(mut b) = blocks.push(sample.volts, clipped) {
+            write_block(&mut w, &mut b, fs)?;
             blocks.recycle(b);
             bar.set_position(k);
         }
@@ -353,8 +357,8 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
         theta_prev = kin.angle;
         samples += 1;
     }
-    if let Some(b) = blocks.flush() {
-        write_block(&mut w, &b, fs)?;
+    if let Some(mut b) = blocks.flush() {
+        write_block(&mut w, &mut b, fs)?;
     }
     bar.finish_and_clear();
     let duration_s = samples.saturating_sub(1) as f64 / fs;
@@ -398,16 +402,23 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
     })
 }
 
-fn write_block(w: &mut RecordWriter, b: &crate::daq::Block, fs: f64) -> Result<()> {
-    w.probes(&ProbeBlock {
+/// Writes a block; its sample buffers are lent to the message and handed
+/// back, so that the builder can recycle them without a copy.
+fn write_block(w: &mut RecordWriter, b: &mut crate::daq::Block, fs: f64) -> Result<()> {
+    let mut msg = ProbeBlock {
         timestamp: Some(proto::timestamp_from_s(b.first_sample as f64 / fs)),
         first_sample: b.first_sample,
         sample_rate_hz: fs,
-        probe_a: b.probe_a.clone(),
-        probe_b: b.probe_b.clone(),
-        probe_c: b.probe_c.clone(),
+        probe_a: std::mem::take(&mut b.probe_a),
+        probe_b: std::mem::take(&mut b.probe_b),
+        probe_c: std::mem::take(&mut b.probe_c),
         clipped_samples: b.clipped,
-    })
+    };
+    let written = w.probes(&msg);
+    b.probe_a = std::mem::take(&mut msg.probe_a);
+    b.probe_b = std::mem::take(&mut msg.probe_b);
+    b.probe_c = std::mem::take(&mut msg.probe_c);
+    written
 }
 
 fn progress_bar(opts: &Options, total: u64) -> indicatif::ProgressBar {
