@@ -1,14 +1,363 @@
-//! `crackdiag`: the crack analyzer (diagnose depth and location from recorded
-//! probe signals, and score it). Not built yet: it prints its usage.
+//! `crackdiag`: the crack analyzer. Diagnoses crack depth and location from
+//! the probe voltages and keyphasor of a recording (never its truth), and
+//! scores diagnoses against the truth over a dataset. Parses arguments, then
+//! calls the library.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use rayon::prelude::*;
+
+use crackrig::crack::{C45Convention, CrackModel};
+use crackrig::diagnose::score::{self, FileScore, Tolerance};
+use crackrig::diagnose::{self, Method, Options};
+use crackrig::record::Recording;
+
+#[derive(Parser)]
+#[command(
+    name = "crackdiag",
+    version,
+    about = "Diagnose crack depth and location from crackrig MCAP recordings, and score diagnoses against the truth"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Diagnose one recording: detection, the measured 2X resonance, candidates and the estimate
+    Diagnose(DiagnoseArgs),
+    /// Diagnose every recording (or score someone else's estimates) and tabulate accuracy by noise level
+    Score(ScoreArgs),
+    /// Vibration plots of one recording: Bode, polar, orbit, cascade and full spectrum
+    Report(ReportArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    /// Fit the whole 2X Bode curve, amplitude and phase (default)
+    Fit,
+    /// The paper's Section 5: resonance speed picks a contour, magnitude the point
+    Paper,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AssumeArg {
+    /// Gaping fatigue crack (Eqs. 15-22)
+    Gfc,
+    /// Machined notch (Eqs. 11-14)
+    Notch,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum C45Arg {
+    Full,
+    Table,
+}
+
+#[derive(Args, Clone)]
+struct DiagnoseOpts {
+    /// Diagnostic procedure
+    #[arg(long, value_enum, default_value = "fit")]
+    method: MethodArg,
+    /// Crack model the analyzer assumes (it may differ from the one that made the data)
+    #[arg(long, value_enum, default_value = "gfc")]
+    assume: AssumeArg,
+    /// c45 convention of the assumed GFC's local compliance
+    #[arg(long, value_enum, default_value = "full")]
+    c45: C45Arg,
+    /// Chance that an uncracked run is reported cracked, in (0, 0.5]
+    #[arg(long, default_value_t = 1e-3, value_name = "P")]
+    false_alarm_rate: f64,
+    /// Analyse the intact prefix of a recording that was cut short (the result says so)
+    #[arg(long)]
+    allow_incomplete: bool,
+}
+
+#[derive(Args)]
+struct DiagnoseArgs {
+    /// Recording (.mcap) from crackrig simulate or a rig with the same layout
+    file: PathBuf,
+    #[command(flatten)]
+    opts: DiagnoseOpts,
+    /// Print the diagnosis as JSON
+    #[arg(long)]
+    json: bool,
+    /// Write plots (2X Bode with the model for the estimate, contour map with candidates) into DIR
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Plot format
+    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
+    format: String,
+}
+
+#[derive(Args)]
+struct ScoreArgs {
+    /// Dataset directories (their *.mcap) and/or recordings
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Directory for results.csv, summary.csv, by-crack.csv, report.md and accuracy plots
+    #[arg(short = 'o', long, value_name = "REPORT_DIR")]
+    output: Option<PathBuf>,
+    /// Worker threads [default: all cores]
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Score these estimates (JSON lines: file or case_id, depth_pct, location_mm[, detected]) instead of diagnosing
+    #[arg(long, value_name = "FILE.jsonl")]
+    estimates: Option<PathBuf>,
+    /// Depth tolerance [pp of diameter]
+    #[arg(long, default_value_t = 2.0)]
+    tol_depth_pp: f64,
+    /// Location tolerance [% of the shaft length]
+    #[arg(long, default_value_t = 5.0)]
+    tol_location_pct: f64,
+    #[command(flatten)]
+    opts: DiagnoseOpts,
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// Recording (.mcap)
+    file: PathBuf,
+    /// Output directory for the plots
+    #[arg(short = 'o', long, value_name = "DIR")]
+    output: PathBuf,
+    /// Speed for the orbit plot [Hz; default: the 2X peak]
+    #[arg(long, value_name = "HZ")]
+    orbit_speed_hz: Option<f64>,
+    /// Plot format
+    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
+    format: String,
+    /// Analyse the intact prefix of a recording that was cut short
+    #[arg(long)]
+    allow_incomplete: bool,
+}
+
 fn main() -> ExitCode {
-    eprintln!(
-        "crackdiag: diagnose crack depth and location from crackrig MCAP recordings\n\n\
-         usage:\n  crackdiag diagnose FILE.mcap [--method paper|fit] [--assume gfc|notch] [--json] [--plot DIR]\n  \
-         crackdiag score DIR|FILES... [-o REPORT_DIR] [--jobs N]\n\n\
-         not implemented yet: the recording format (crackrig simulate) comes first."
-    );
-    ExitCode::from(2)
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Diagnose(a) => run_diagnose(a),
+        Command::Score(a) => run_score(a),
+        Command::Report(a) => run_report(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("crackdiag: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn options(o: &DiagnoseOpts) -> anyhow::Result<Options> {
+    if !(o.false_alarm_rate > 0.0 && o.false_alarm_rate <= 0.5) {
+        anyhow::bail!(
+            "--false-alarm-rate = {} is out of range: expects a probability in (0, 0.5]",
+            o.false_alarm_rate
+        );
+    }
+    Ok(Options {
+        method: match o.method {
+            MethodArg::Fit => Method::Fit,
+            MethodArg::Paper => Method::Paper,
+        },
+        assume: match o.assume {
+            AssumeArg::Gfc => CrackModel::Gfc,
+            AssumeArg::Notch => CrackModel::Notch,
+        },
+        convention: match o.c45 {
+            C45Arg::Full => C45Convention::Full,
+            C45Arg::Table => C45Convention::Table,
+        },
+        false_alarm_rate: o.false_alarm_rate,
+        allow_incomplete: o.allow_incomplete,
+        keep_tilts: false,
+    })
+}
+
+fn run_diagnose(a: DiagnoseArgs) -> anyhow::Result<ExitCode> {
+    let mut opts = options(&a.opts)?;
+    opts.keep_tilts = a.plot.is_some();
+    let (d, analysis) = diagnose::diagnose(&a.file, &opts)?;
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            anyhow::anyhow!("cannot create --plot directory {}: {e}", dir.display())
+        })?;
+        let written =
+            crackrig::diagnose::plots::diagnosis_plots(&d, &analysis, &opts, dir, &a.format)?;
+        for p in written {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&d)?);
+    } else {
+        print!("{}", crackrig::diagnose::text::summary(&d));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn name_of(p: &Path) -> String {
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
+    let opts = options(&a.opts)?;
+    if !(a.tol_depth_pp > 0.0) || !(a.tol_location_pct > 0.0 && a.tol_location_pct <= 100.0) {
+        anyhow::bail!(
+            "--tol-depth-pp = {} and --tol-location-pct = {} must be positive (location at most 100 % of the shaft)",
+            a.tol_depth_pp,
+            a.tol_location_pct
+        );
+    }
+    let files = score::collect_files(&a.inputs)?;
+    if files.is_empty() {
+        anyhow::bail!("no .mcap recordings in {:?}", a.inputs);
+    }
+    let external = a
+        .estimates
+        .as_ref()
+        .map(|p| score::read_estimates(p))
+        .transpose()?;
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 || jobs > 1024 {
+        anyhow::bail!("--jobs = {jobs} is out of range: expects 1 to 1024");
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(files.len() as u64).with_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {pos}/{len} files [{bar:40}] eta {eta} {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let tol = Tolerance {
+        depth_pp: a.tol_depth_pp,
+        location_pct: a.tol_location_pct,
+    };
+    let scored: Vec<FileScore> = pool.install(|| {
+        files
+            .par_iter()
+            .map(|f| {
+                let s = score_one(f, &name_of(f), &opts, external.as_ref(), &tol);
+                bar.inc(1);
+                s
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let report = score::report(scored, tol);
+    let title = match &a.estimates {
+        Some(p) => format!("Scores of {}", name_of(p)),
+        None => format!(
+            "crackdiag score: method {}, assuming {}",
+            match opts.method {
+                Method::Fit => "fit",
+                Method::Paper => "paper",
+            },
+            opts.assume.name()
+        ),
+    };
+    let md = report.markdown(&title);
+    match &a.output {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                anyhow::anyhow!("cannot create output directory {}: {e}", dir.display())
+            })?;
+            crackrig::cli::write_csv(&dir.join("results.csv"), &report.files)?;
+            crackrig::cli::write_csv(&dir.join("summary.csv"), &report.by_noise)?;
+            crackrig::cli::write_csv(&dir.join("by-crack.csv"), &report.by_crack)?;
+            crackrig::cli::write_text(&dir.join("report.md"), &md)?;
+            let plots = crackrig::diagnose::plots::score_plots(&report, dir)?;
+            eprintln!(
+                "scored {} files into {} (results.csv, summary.csv, by-crack.csv, report.md, {})",
+                report.files.len(),
+                dir.display(),
+                plots
+                    .iter()
+                    .map(|p| name_of(p))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            print!("{md}");
+        }
+        None => print!("{md}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn score_one(
+    f: &Path,
+    name: &str,
+    opts: &Options,
+    external: Option<&std::collections::BTreeMap<String, score::ExternalEstimate>>,
+    tol: &Tolerance,
+) -> FileScore {
+    let rec = match Recording::open(f) {
+        Ok(r) => r,
+        Err(e) => return score::failed(name, f64::NAN, None, e.to_string()),
+    };
+    let cal = crackrig::analysis::Calibration::from_recording(&rec);
+    let shaft_mm = cal.as_ref().map_or(f64::NAN, |c| c.rig.shaft_length * 1e3);
+    let noise = cal
+        .as_ref()
+        .ok()
+        .and_then(|c| c.stated_noise_rad_rms)
+        .unwrap_or(f64::NAN);
+    let truth = match diagnose::truth::read(&rec) {
+        Ok(Some(t)) => t,
+        Ok(None) => {
+            return score::failed(
+                name,
+                noise,
+                None,
+                "the file holds no truth to score against".into(),
+            );
+        }
+        Err(e) => return score::failed(name, noise, None, e.to_string()),
+    };
+    if let Some(ext) = external {
+        let stem = Path::new(name)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        return score::score_external(name, noise, shaft_mm, &truth, ext.get(&stem), tol);
+    }
+    match diagnose::diagnose(f, opts) {
+        Ok((d, _)) => score::score_diagnosis(&d, name, shaft_mm, tol),
+        Err(e) => score::failed(name, noise, Some(&truth), e.to_string()),
+    }
+}
+
+fn run_report(a: ReportArgs) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(&a.output).map_err(|e| {
+        anyhow::anyhow!("cannot create output directory {}: {e}", a.output.display())
+    })?;
+    let opts = Options {
+        allow_incomplete: a.allow_incomplete,
+        keep_tilts: true,
+        ..Options::default()
+    };
+    let (d, analysis) = diagnose::diagnose(&a.file, &opts)?;
+    let written = crackrig::diagnose::report::report_plots(
+        &d,
+        &analysis,
+        &a.output,
+        &a.format,
+        a.orbit_speed_hz,
+    )?;
+    for p in written {
+        println!("{}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }

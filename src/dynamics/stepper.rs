@@ -38,6 +38,8 @@ pub struct Stepper {
     rotor: Rotor,
     imbalance: Imbalance,
     h: f64,
+    /// Samples between knots of the transition matrix.
+    knot: u64,
     knot_a: u64,
     phi_a: Transition,
     phi_b: Transition,
@@ -51,17 +53,32 @@ impl Stepper {
         sample_rate: f64,
         profile: &impl SpeedProfile,
     ) -> Self {
+        Self::with_knots(rotor, imbalance, sample_rate, profile, KNOT_SAMPLES)
+    }
+
+    /// [`new`](Self::new) with the transition matrix recomputed every
+    /// `knot_samples` samples: fewer samples per knot for a coarse sample
+    /// rate keep the knots as close in speed as at the acquisition rate.
+    pub fn with_knots(
+        rotor: &Rotor,
+        imbalance: Imbalance,
+        sample_rate: f64,
+        profile: &impl SpeedProfile,
+        knot_samples: u64,
+    ) -> Self {
         let h = 1.0 / sample_rate;
+        let knot = knot_samples.max(1);
         let mut s = Stepper {
             rotor: rotor.clone(),
             imbalance,
             h,
+            knot,
             knot_a: 0,
             phi_a: Transition::zeros(),
             phi_b: Transition::zeros(),
         };
         s.phi_a = s.transition(profile.at(0.0));
-        s.phi_b = s.transition(profile.at(KNOT_SAMPLES as f64 * h));
+        s.phi_b = s.transition(profile.at(knot as f64 * h));
         s
     }
 
@@ -118,10 +135,10 @@ impl Stepper {
         c: f64,
         s: f64,
     ) -> StateVector {
-        if k >= self.knot_a + KNOT_SAMPLES {
-            self.knot_a += KNOT_SAMPLES;
+        if k >= self.knot_a + self.knot {
+            self.knot_a += self.knot;
             self.phi_a = self.phi_b;
-            let t_next = (self.knot_a + KNOT_SAMPLES) as f64 * self.h;
+            let t_next = (self.knot_a + self.knot) as f64 * self.h;
             self.phi_b = self.transition(profile.at(t_next));
         }
         let mut x = SVector::<f64, 11>::zeros();
@@ -130,7 +147,7 @@ impl Stepper {
         x[9] = s;
         x[10] = 1.0;
         // Blend at the step's midpoint: the knots hold Phi at the knot times.
-        let w = ((k - self.knot_a) as f64 + 0.5) / KNOT_SAMPLES as f64;
+        let w = ((k - self.knot_a) as f64 + 0.5) / self.knot as f64;
         let ya = self.phi_a * x;
         let yb = self.phi_b * x;
         ya + (yb - ya) * w

@@ -1,0 +1,336 @@
+//! `--method fit`: the crack (depth, location) whose model 2X curve fits the
+//! whole measured 2X Bode curve, amplitude and phase, in weighted least
+//! squares, with an uncertainty region from the measured noise.
+//!
+//! The residual of a point is `d - e^{i phi} m` on both tilt components,
+//! weighted by the point's noise variance. The common phase `phi` is free
+//! because the crack's angular position relative to the keyphasor mark is
+//! not known on a real rotor (turning the crack by alpha multiplies every
+//! 2X phasor by `e^{2 i alpha}`); for fixed (depth, location) it has the
+//! closed form `e^{i phi} = S / |S|`, `S = sum w d conj(m)`. The phase
+//! *shape* across the resonance, the magnitude and the level far from
+//! resonance all constrain (depth, location).
+//!
+//! Search: a grid over the crack space with the steady model on binned
+//! points finds the basins (a fold of the identifiers can make two), each
+//! basin's minimum is refined by Levenberg-Marquardt on the full model
+//! (transient where the ramp needs it, see [`super::model`]), and the best
+//! is the estimate. With real-valued residuals scaled to unit variance,
+//! `chi2 = sum rho^2`, the covariance of (depth, location) is `(J^T J)^-1`,
+//! inflated by the reduced chi2 when the model does not fit to the noise.
+//! Another basin within the 95 % level (`delta chi2 < 5.99`) makes the
+//! result ambiguous.
+
+use nalgebra::{Complex, Matrix2, Vector2};
+use serde::Serialize;
+
+use crate::dynamics::harmonic::Harmonic;
+
+use super::model::{CrackSpace, FitData, FitPoint, model_curve};
+
+/// chi2 quantile of 2 degrees of freedom at 95 %.
+pub const CHI2_2DOF_95: f64 = 5.991_464_547_107_98;
+const GRID_DEPTHS: usize = 30;
+const GRID_LOCATIONS: usize = 24;
+const MAX_ITERATIONS: usize = 40;
+
+/// The fitted crack with its uncertainty.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitResult {
+    pub depth_pct: f64,
+    pub location_mm: f64,
+    /// One standard deviation of depth [pp] and location [mm], and their correlation.
+    pub depth_std_pp: f64,
+    pub location_std_mm: f64,
+    pub correlation: f64,
+    pub chi2: f64,
+    pub dof: usize,
+    pub chi2_reduced: f64,
+    /// The fitted crack orientation term: phase of the model 2X that matches the data [deg].
+    pub phase_deg: f64,
+    /// Other basins: (depth_pct, location_mm, delta chi2 to the best).
+    pub alternatives: Vec<Alternative>,
+    pub ambiguous: bool,
+    pub evaluations: usize,
+    /// The 95 % region as an ellipse outline (depth_pct, location_mm).
+    #[serde(skip)]
+    pub region: Vec<(f64, f64)>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Alternative {
+    pub depth_pct: f64,
+    pub location_mm: f64,
+    pub delta_chi2: f64,
+}
+
+struct Objective<'a> {
+    space: &'a CrackSpace,
+    data: &'a FitData,
+    evaluations: usize,
+}
+
+impl Objective<'_> {
+    /// Unit-variance real residuals (4 per point) and the fitted phase,
+    /// or `None` outside the model's range.
+    fn residuals(&mut self, d: f64, l: f64) -> Option<(Vec<f64>, f64)> {
+        let rotor = self.space.rotor(d, l)?;
+        self.evaluations += 1;
+        let m = model_curve(&rotor, self.data);
+        Some(residuals(&self.data.points, &m))
+    }
+
+    fn chi2(&mut self, d: f64, l: f64) -> f64 {
+        self.residuals(d, l)
+            .map_or(f64::INFINITY, |(r, _)| r.iter().map(|x| x * x).sum())
+    }
+}
+
+/// Residuals with the optimal common phase.
+pub fn residuals(points: &[FitPoint], model: &[Harmonic]) -> (Vec<f64>, f64) {
+    let s: Complex<f64> = points
+        .iter()
+        .zip(model)
+        .map(|(p, m)| (p.x2.xi * m.xi.conj() + p.x2.eta * m.eta.conj()) * p.weight)
+        .sum();
+    let e = if s.norm() > 0.0 {
+        s / s.norm()
+    } else {
+        Complex::new(1.0, 0.0)
+    };
+    let mut r = Vec::with_capacity(points.len() * 4);
+    for (p, m) in points.iter().zip(model) {
+        let w = (2.0 * p.weight).sqrt();
+        for z in [p.x2.xi - e * m.xi, p.x2.eta - e * m.eta] {
+            r.push(w * z.re);
+            r.push(w * z.im);
+        }
+    }
+    (r, e.arg().to_degrees())
+}
+
+/// Fits `data` over `space`; `seed` is a cheaper version of the data (binned,
+/// steady model only) for the grid search.
+pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResult> {
+    if data.points.is_empty() {
+        return None;
+    }
+    // Grid on the seed data.
+    let mut coarse = Objective {
+        space,
+        data: seed,
+        evaluations: 0,
+    };
+    let depths: Vec<f64> = (0..GRID_DEPTHS)
+        .map(|i| 1.0 + (space.max_depth_pct - 1.0) * i as f64 / (GRID_DEPTHS - 1) as f64)
+        .collect();
+    let locs: Vec<f64> = (0..GRID_LOCATIONS)
+        .map(|j| space.max_location_mm * j as f64 / (GRID_LOCATIONS - 1) as f64)
+        .collect();
+    let grid: Vec<f64> = depths
+        .iter()
+        .flat_map(|&d| locs.iter().map(move |&l| (d, l)))
+        .map(|(d, l)| coarse.chi2(d, l))
+        .collect();
+    let at = |i: usize, j: usize| grid[i * GRID_LOCATIONS + j];
+    let mut minima: Vec<(f64, usize, usize)> = Vec::new();
+    for i in 0..GRID_DEPTHS {
+        for j in 0..GRID_LOCATIONS {
+            let v = at(i, j);
+            if !v.is_finite() {
+                continue;
+            }
+            let mut lowest = true;
+            for di in -1i64..=1 {
+                for dj in -1i64..=1 {
+                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
+                    if (di, dj) == (0, 0)
+                        || ii < 0
+                        || jj < 0
+                        || ii >= GRID_DEPTHS as i64
+                        || jj >= GRID_LOCATIONS as i64
+                    {
+                        continue;
+                    }
+                    if at(ii as usize, jj as usize) < v {
+                        lowest = false;
+                    }
+                }
+            }
+            if lowest {
+                minima.push((v, i, j));
+            }
+        }
+    }
+    minima.sort_by(|a, b| a.0.total_cmp(&b.0));
+    minima.truncate(3);
+    // Refine each basin on the seed data (cheap), then the best two on the
+    // full data.
+    let mut starts: Vec<(f64, f64, f64)> = minima
+        .iter()
+        .map(|&(_, i, j)| {
+            let (d, l, c, _) = levenberg_marquardt(&mut coarse, depths[i], locs[j]);
+            (c, d, l)
+        })
+        .collect();
+    starts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    starts.dedup_by(|a, b| (a.1 - b.1).abs() < 0.5 && (a.2 - b.2).abs() < 1.0);
+    // A second basin is worth the full model only if the cheap model does
+    // not already rule it out; the cheap chi2 is biased on a ramp (no
+    // transient), hence the factor of two.
+    if let Some(&(best, _, _)) = starts.first() {
+        starts.retain(|s| s.0 <= 2.0 * best + 50.0);
+    }
+    starts.truncate(2);
+    let mut full = Objective {
+        space,
+        data,
+        evaluations: coarse.evaluations,
+    };
+    let mut refined: Vec<(f64, f64, f64, Option<Matrix2<f64>>)> = starts
+        .iter()
+        .map(|&(_, d, l)| {
+            let (d, l, c, jtj) = levenberg_marquardt(&mut full, d, l);
+            (c, d, l, jtj)
+        })
+        .collect();
+    refined.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (chi2, d, l, jtj) = refined.first().copied()?;
+    let (r, phase_deg) = full.residuals(d, l)?;
+    let dof = r.len().saturating_sub(3).max(1);
+    let chi2_reduced = chi2 / dof as f64;
+    let inflate = chi2_reduced.max(1.0);
+    let cov = jtj
+        .and_then(|m| m.try_inverse())
+        .map(|c| c * inflate)
+        .unwrap_or_else(|| Matrix2::from_diagonal_element(f64::INFINITY));
+    let (sd, sl) = (cov[(0, 0)].max(0.0).sqrt(), cov[(1, 1)].max(0.0).sqrt());
+    let alternatives: Vec<Alternative> = refined
+        .iter()
+        .skip(1)
+        .filter(|a| (a.1 - d).abs() > 0.5 || (a.2 - l).abs() > 1.0)
+        .map(|a| Alternative {
+            depth_pct: a.1,
+            location_mm: a.2,
+            delta_chi2: a.0 - chi2,
+        })
+        .collect();
+    let ambiguous = alternatives
+        .iter()
+        .any(|a| a.delta_chi2 < CHI2_2DOF_95 * inflate);
+    Some(FitResult {
+        depth_pct: d,
+        location_mm: l,
+        depth_std_pp: sd,
+        location_std_mm: sl,
+        correlation: if sd > 0.0 && sl > 0.0 && sd.is_finite() && sl.is_finite() {
+            cov[(0, 1)] / (sd * sl)
+        } else {
+            0.0
+        },
+        chi2,
+        dof,
+        chi2_reduced,
+        phase_deg,
+        alternatives,
+        ambiguous,
+        evaluations: full.evaluations,
+        region: ellipse(d, l, &cov, CHI2_2DOF_95),
+    })
+}
+
+/// Levenberg-Marquardt from (d, l) with forward-difference Jacobians;
+/// returns the minimum, its chi2 and `J^T J` there.
+fn levenberg_marquardt(
+    obj: &mut Objective,
+    d0: f64,
+    l0: f64,
+) -> (f64, f64, f64, Option<Matrix2<f64>>) {
+    let space = obj.space;
+    let (mut d, mut l) = space.clamp(d0, l0);
+    let Some((mut r, _)) = obj.residuals(d, l) else {
+        return (d, l, f64::INFINITY, None);
+    };
+    let mut chi2: f64 = r.iter().map(|x| x * x).sum();
+    let mut lambda = 1e-3;
+    let mut jtj_last = None;
+    for _ in 0..MAX_ITERATIONS {
+        // Steps small against the features (a 0.35 Hz resonance moves by
+        // ~0.05 Hz per pp of depth) but far above the rounding.
+        let hd = if d + 0.01 > space.max_depth_pct {
+            -0.01
+        } else {
+            0.01
+        };
+        let hl = if l + 0.02 > space.max_location_mm {
+            -0.02
+        } else {
+            0.02
+        };
+        let (Some((rd, _)), Some((rl, _))) = (obj.residuals(d + hd, l), obj.residuals(d, l + hl))
+        else {
+            break;
+        };
+        let mut jtj = Matrix2::zeros();
+        let mut jtr = Vector2::zeros();
+        for k in 0..r.len() {
+            let j = Vector2::new((rd[k] - r[k]) / hd, (rl[k] - r[k]) / hl);
+            jtj += j * j.transpose();
+            jtr += j * r[k];
+        }
+        jtj_last = Some(jtj);
+        let mut improved = false;
+        for _ in 0..8 {
+            let a = jtj + Matrix2::from_diagonal(&jtj.diagonal()) * lambda;
+            let Some(step) = a.lu().solve(&(-jtr)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let (nd, nl) = space.clamp(d + step[0], l + step[1]);
+            match obj.residuals(nd, nl) {
+                Some((nr, _)) => {
+                    let nc: f64 = nr.iter().map(|x| x * x).sum();
+                    if nc < chi2 {
+                        // Converged when the step is far below the
+                        // resolution anyone needs (1e-3 pp, 1e-3 mm) or
+                        // chi2 no longer moves (relative 1e-7).
+                        let small = (nd - d).abs() < 1e-3 && (nl - l).abs() < 1e-3;
+                        d = nd;
+                        l = nl;
+                        r = nr;
+                        let gain = chi2 - nc;
+                        chi2 = nc;
+                        lambda = (lambda / 3.0).max(1e-9);
+                        improved = !small && gain > 1e-7 * chi2.max(1e-300);
+                        break;
+                    }
+                    lambda *= 4.0;
+                }
+                None => lambda *= 4.0,
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    (d, l, chi2, jtj_last)
+}
+
+/// The outline of `(x - c)^T cov^-1 (x - c) = level` in 64 points.
+fn ellipse(d: f64, l: f64, cov: &Matrix2<f64>, level: f64) -> Vec<(f64, f64)> {
+    let eig = cov.symmetric_eigen();
+    if !eig.eigenvalues.iter().all(|v| v.is_finite() && *v >= 0.0) {
+        return Vec::new();
+    }
+    (0..=64)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 64.0;
+            let u = Vector2::new(
+                (eig.eigenvalues[0] * level).sqrt() * a.cos(),
+                (eig.eigenvalues[1] * level).sqrt() * a.sin(),
+            );
+            let v = eig.eigenvectors * u;
+            (d + v[0], l + v[1])
+        })
+        .collect()
+}

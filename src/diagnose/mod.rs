@@ -1,0 +1,469 @@
+//! Crack diagnosis from a recording: the analysis chain ([`crate::analysis`])
+//! gives the measured 2X Bode curve; [`paper`] inverts its two identifiers
+//! (resonance speed and magnitude) the way the paper's Section 5 does, and
+//! [`fit`] fits the whole curve with the model ([`model`]). The truth stored
+//! in a recording is read only after the estimate is made, to report the
+//! error ([`truth`]); [`score`] does that over many files.
+
+pub mod fit;
+pub mod model;
+pub mod paper;
+pub mod plots;
+pub mod report;
+pub mod score;
+
+pub mod text;
+pub mod truth;
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::analysis::{self, Analysis, ReadOptions, SignalSummary};
+use crate::crack::{C45Convention, CrackModel};
+use crate::error::{Error, Result};
+use crate::record::Recording;
+
+pub use fit::FitResult;
+pub use model::{CrackSpace, FitData, FitPoint, Transient};
+pub use paper::{Candidate, PaperResult};
+pub use truth::Truth;
+
+/// Which diagnostic procedure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Paper,
+    Fit,
+}
+
+impl Method {
+    pub fn parse(s: &str) -> Result<Method> {
+        match s {
+            "paper" => Ok(Method::Paper),
+            "fit" => Ok(Method::Fit),
+            _ => Err(Error::UnknownName {
+                field: "--method".into(),
+                value: s.into(),
+                allowed: "paper, fit".into(),
+            }),
+        }
+    }
+}
+
+/// How to diagnose.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    pub method: Method,
+    /// The crack model the analyzer assumes (may differ from the data's).
+    pub assume: CrackModel,
+    pub convention: C45Convention,
+    pub false_alarm_rate: f64,
+    pub allow_incomplete: bool,
+    /// Keep the tilt series (for spectra in reports).
+    pub keep_tilts: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            method: Method::Fit,
+            assume: CrackModel::Gfc,
+            convention: C45Convention::Full,
+            false_alarm_rate: analysis::bode::DEFAULT_FALSE_ALARM_RATE,
+            allow_incomplete: false,
+            keep_tilts: false,
+        }
+    }
+}
+
+/// What was measured, before any crack model.
+#[derive(Debug, Clone, Serialize)]
+pub struct Measured {
+    /// Apparent 2X resonance: shaft speed of the 2X peak [Hz] and the
+    /// forward 2X amplitude there [rad]. On a ramp, shifted by the sweep.
+    pub resonance_2x_hz: Option<f64>,
+    pub peak_2x_rad: Option<f64>,
+    /// Speed spacing of the Bode points and how many the peak fit used.
+    pub spacing_hz: Option<f64>,
+    pub peak_points: usize,
+    /// Measured tilt noise per sample [rad RMS], and the part the scatter showed.
+    pub noise_rad_rms: f64,
+    pub noise_scatter_rad_rms: f64,
+    pub bode_points: usize,
+    pub bode_source: &'static str,
+}
+
+/// The crack estimate.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Estimate {
+    pub depth_pct: f64,
+    pub location_mm: f64,
+    /// One standard deviation (fit method only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth_std_pp: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub location_std_mm: Option<f64>,
+}
+
+/// Estimate minus truth.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct EstimateError {
+    pub depth_pp: f64,
+    pub location_mm: f64,
+}
+
+/// The profile the estimate came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProfileReport {
+    pub kind: &'static str,
+    pub min_hz: f64,
+    pub max_hz: f64,
+    pub rate_hz_per_s: f64,
+    pub plateaus: usize,
+    /// What the test plan in the metadata says, for comparison.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stated: Option<String>,
+    /// How the sweep's shift of the peak was handled.
+    pub ramp_handling: &'static str,
+}
+
+/// One file's diagnosis, as `crackdiag diagnose --json` prints it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis {
+    pub file: String,
+    pub method: Method,
+    pub assume: &'static str,
+    pub c45: &'static str,
+    pub profile: ProfileReport,
+    pub signals: SignalSummary,
+    pub detected: bool,
+    pub detection: analysis::Detection,
+    pub measured: Measured,
+    pub candidates: Vec<Candidate>,
+    pub ambiguous: bool,
+    pub estimate: Option<Estimate>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paper: Option<PaperResult>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<FitResult>,
+    /// Stated probe noise from the metadata [rad RMS] (for grouping scores).
+    pub stated_noise_rad_rms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth: Option<Truth>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<EstimateError>,
+    /// What the reader should know (an incomplete file analysed, clipping...).
+    pub notes: Vec<String>,
+}
+
+/// Diagnoses the recording at `path`.
+pub fn diagnose(path: &Path, opts: &Options) -> Result<(Diagnosis, Analysis)> {
+    let rec = if opts.allow_incomplete {
+        Recording::open_prefix(path)?
+    } else {
+        Recording::open(path)?
+    };
+    let read = ReadOptions {
+        allow_incomplete: opts.allow_incomplete,
+        keep_tilts: opts.keep_tilts,
+    };
+    let signals = analysis::Signals::from_recording(&rec, read)?;
+    let a = analysis::analyse_signals(signals, opts.false_alarm_rate)?;
+    let mut d = diagnose_analysis(&a, opts, &path.display().to_string())?;
+    // Truth only now, after the estimate.
+    d.truth = truth::read(&rec)?;
+    d.error = match (&d.truth, &d.estimate) {
+        (Some(t), Some(e)) if t.model != "none" => Some(EstimateError {
+            depth_pp: e.depth_pct - t.depth_pct,
+            location_mm: e.location_mm - t.location_mm,
+        }),
+        _ => None,
+    };
+    Ok((d, a))
+}
+
+/// The diagnosis of an analysed recording (no truth is looked at).
+pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
+    let cal = &a.signals.calibration;
+    let space = CrackSpace::new(&cal.rig, opts.assume, opts.convention);
+    let mut notes = Vec::new();
+    if !a.signals.complete {
+        notes.push(format!(
+            "the file is incomplete; only its intact prefix ({:.3} s) was analysed: {}",
+            a.signals.duration_s(),
+            a.signals.problem.as_deref().unwrap_or("cut short")
+        ));
+    }
+    if a.signals.clipped_samples > 0 {
+        notes.push(format!(
+            "{} samples had a probe outside its linear range; those probes were left out of the tilt solve",
+            a.signals.clipped_samples
+        ));
+    }
+    let measured = Measured {
+        resonance_2x_hz: a.peak.map(|p| p.speed_hz),
+        peak_2x_rad: a.peak.map(|p| p.forward_2x_rad),
+        spacing_hz: a.peak.map(|p| p.spacing_hz),
+        peak_points: a.peak.map_or(0, |p| p.points_used),
+        noise_rad_rms: a.floor.tilt_rad_rms,
+        noise_scatter_rad_rms: a.floor.scatter_rad_rms,
+        bode_points: a.bode.points.len(),
+        bode_source: a.bode.source,
+    };
+    let (data, seed) = fit_data(a);
+    let ramp_handling = match (a.profile.kind.is_ramp(), opts.method) {
+        (false, _) => "none needed: settled plateaus are steady-state points",
+        (true, Method::Fit) => {
+            "the transient is modelled: the fit simulates the rotor along the measured speed near the resonance"
+        }
+        (true, Method::Paper) => {
+            "the identifiers are corrected by the transient model's shift of the apparent peak"
+        }
+    };
+    let profile = ProfileReport {
+        kind: a.profile.kind.name(),
+        min_hz: a.profile.min_hz,
+        max_hz: a.profile.max_hz,
+        rate_hz_per_s: a.profile.rate_hz_per_s,
+        plateaus: a.profile.plateaus.len(),
+        stated: cal.stated_profile.clone(),
+        ramp_handling,
+    };
+    let mut d = Diagnosis {
+        file: file.to_string(),
+        method: opts.method,
+        assume: opts.assume.name(),
+        c45: opts.convention.name(),
+        profile,
+        signals: a.signal_summary(),
+        detected: a.detection.detected,
+        detection: a.detection,
+        measured,
+        candidates: Vec::new(),
+        ambiguous: false,
+        estimate: None,
+        paper: None,
+        fit: None,
+        stated_noise_rad_rms: cal.stated_noise_rad_rms,
+        truth: None,
+        error: None,
+        notes,
+    };
+    if a.profile.kind == analysis::ProfileKind::Constant {
+        d.notes
+            .push("a constant-speed run has no Bode curve: detection only".into());
+        return Ok(d);
+    }
+    if !d.detected {
+        d.notes.push(format!(
+            "no crack detected: no 2X above the noise floor at a false-alarm rate of {}",
+            opts.false_alarm_rate
+        ));
+        return Ok(d);
+    }
+    if opts.assume == CrackModel::None {
+        return Ok(d);
+    }
+    match opts.method {
+        Method::Paper => {
+            let (Some(f), Some(amp)) = (d.measured.resonance_2x_hz, d.measured.peak_2x_rad) else {
+                return Ok(d);
+            };
+            let p = paper::paper(&space, f, amp, &data);
+            d.candidates = p.candidates.clone();
+            d.ambiguous = p.candidates.len() > 1;
+            d.estimate = p.candidates.first().map(|c| Estimate {
+                depth_pct: c.depth_pct,
+                location_mm: c.location_mm,
+                depth_std_pp: None,
+                location_std_mm: None,
+            });
+            if p.candidates.is_empty() {
+                d.notes.push(format!(
+                    "no {} crack on the rig has a 2X peak of {:.4e} rad at {:.4} Hz",
+                    opts.assume.name(),
+                    p.peak_2x_rad,
+                    p.resonance_2x_hz
+                ));
+            }
+            d.paper = Some(p);
+        }
+        Method::Fit => {
+            if let Some(r) = fit::fit(&space, &data, &seed) {
+                d.candidates = std::iter::once(Candidate {
+                    depth_pct: r.depth_pct,
+                    location_mm: r.location_mm,
+                })
+                .chain(
+                    r.alternatives
+                        .iter()
+                        .filter(|x| x.delta_chi2 < fit::CHI2_2DOF_95 * r.chi2_reduced.max(1.0))
+                        .map(|x| Candidate {
+                            depth_pct: x.depth_pct,
+                            location_mm: x.location_mm,
+                        }),
+                )
+                .collect();
+                d.ambiguous = r.ambiguous;
+                d.estimate = Some(Estimate {
+                    depth_pct: r.depth_pct,
+                    location_mm: r.location_mm,
+                    depth_std_pp: Some(r.depth_std_pp),
+                    location_std_mm: Some(r.location_std_mm),
+                });
+                d.fit = Some(r);
+            }
+        }
+    }
+    Ok(d)
+}
+
+/// Seconds before the transient window in which the model starts from the
+/// steady state and is not compared (six decay time constants of the rig).
+const TRANSIENT_LEAD_S: f64 = 3.0;
+/// The transient window around the apparent peak [s]: the sweep's lag
+/// builds up over a few decay times before the peak and rings out over six
+/// after it; outside, the steady model is within the noise.
+const TRANSIENT_BEFORE_S: f64 = 8.0;
+const TRANSIENT_AFTER_S: f64 = 8.0;
+/// Revolutions averaged into one point outside the transient window, where
+/// the 2X changes slowly with speed.
+const STEADY_BIN_REVOLUTIONS: usize = 8;
+
+/// The points the model is fitted to, and the binned seed version.
+pub fn fit_data(a: &Analysis) -> (FitData, FitData) {
+    let pts = &a.bode.points;
+    let point = |p: &analysis::BodePoint, revolution: Option<u64>| FitPoint {
+        speed_hz: p.speed_hz,
+        x2: p.x2,
+        weight: if p.variance > 0.0 {
+            1.0 / p.variance
+        } else {
+            1e30
+        },
+        revolution,
+    };
+    if !a.profile.kind.is_ramp() {
+        let data = FitData {
+            points: pts.iter().map(|p| point(p, None)).collect(),
+            transient: None,
+        };
+        return (data.clone(), data);
+    }
+    let revs = &a.signals.revolutions;
+    let f_peak = a.peak.map_or(f64::NAN, |p| p.speed_hz);
+    let t_peak = revs
+        .iter()
+        .min_by(|x, y| {
+            (x.speed_hz - f_peak)
+                .abs()
+                .total_cmp(&(y.speed_hz - f_peak).abs())
+        })
+        .map_or(0.0, |r| 0.5 * (r.start_s + r.end_s));
+    let (t_first, t_last) = (
+        revs.first().map_or(0.0, |r| r.start_s),
+        revs.last().map_or(0.0, |r| r.end_s),
+    );
+    let start = (t_peak - TRANSIENT_BEFORE_S - TRANSIENT_LEAD_S).max(t_first);
+    let end = (t_peak + TRANSIENT_AFTER_S).min(t_last);
+    let compare_from = if start <= t_first {
+        t_first
+    } else {
+        start + TRANSIENT_LEAD_S
+    };
+    let in_window: Vec<&crate::daq::RevolutionSummary> = revs
+        .iter()
+        .filter(|r| r.start_s >= start && r.end_s <= end)
+        .collect();
+    let mut pulses: Vec<(u64, f64)> = in_window
+        .iter()
+        .map(|r| (r.revolution, r.start_s))
+        .collect();
+    if let Some(last) = in_window.last() {
+        pulses.push((last.revolution + 1, last.end_s));
+    }
+    // Pulses must be consecutive for the model's revolutions to line up.
+    let consecutive = pulses.windows(2).all(|w| w[1].0 == w[0].0 + 1);
+    let transient = if consecutive && !a.profile.kind.is_ramp() {
+        None
+    } else if consecutive {
+        model::PulseProfile::fit(&pulses, start).map(|profile| Transient {
+            start_s: start,
+            end_s: end,
+            profile,
+            pulses: pulses.clone(),
+            sample_rate_hz: model::MODEL_SAMPLES_PER_REV
+                * in_window.iter().map(|r| r.speed_hz).fold(1.0, f64::max),
+        })
+    } else {
+        None
+    };
+    // Inside the window one point per revolution (the transient model's);
+    // outside, bins of the steady model.
+    let mut points = Vec::new();
+    let mut k = 0;
+    while k < pts.len() {
+        let r = &revs[k];
+        if transient.is_some() && r.start_s >= compare_from && r.end_s <= end {
+            points.push(point(&pts[k], Some(r.revolution)));
+            k += 1;
+            continue;
+        }
+        let mut n = 1;
+        while n < STEADY_BIN_REVOLUTIONS
+            && k + n < pts.len()
+            && !(transient.is_some()
+                && revs[k + n].start_s >= compare_from
+                && revs[k + n].end_s <= end)
+        {
+            n += 1;
+        }
+        points.push(binned(&pts[k..k + n], &a.floor));
+        k += n;
+    }
+    // Seed: steady model on bins, finer near the apparent peak.
+    let mut seed = Vec::new();
+    let mut k = 0;
+    while k < pts.len() {
+        let n = if (pts[k].speed_hz - f_peak).abs() < 2.0 {
+            8
+        } else {
+            64
+        };
+        let chunk = &pts[k..(k + n).min(pts.len())];
+        seed.push(binned(chunk, &a.floor));
+        k += n;
+    }
+    (
+        FitData { points, transient },
+        FitData {
+            points: seed,
+            transient: None,
+        },
+    )
+}
+
+/// The mean of consecutive revolutions as one steady-model point.
+fn binned(chunk: &[analysis::BodePoint], floor: &analysis::NoiseFloor) -> FitPoint {
+    let m = chunk.len() as f64;
+    let (xi, eta) = chunk.iter().fold(
+        (
+            nalgebra::Complex::<f64>::default(),
+            nalgebra::Complex::<f64>::default(),
+        ),
+        |(a, b), p| (a + p.x2.xi, b + p.x2.eta),
+    );
+    let speed = chunk.iter().map(|p| p.speed_hz).sum::<f64>() / m;
+    let revolutions: usize = chunk.iter().map(|p| p.revolutions).sum();
+    let var = floor.phasor_variance(speed, revolutions);
+    FitPoint {
+        speed_hz: speed,
+        x2: crate::dynamics::harmonic::Harmonic {
+            xi: xi / m,
+            eta: eta / m,
+        },
+        weight: if var > 0.0 { 1.0 / var } else { 1e30 },
+        revolution: None,
+    }
+}

@@ -1,0 +1,513 @@
+//! Scoring diagnoses against the truth over a dataset: per file (detected,
+//! estimate, error, within tolerance), per stated noise level (detection
+//! rate, false alarms, mean absolute errors, share within tolerance, share
+//! ambiguous) and per crack and noise level, with the noise level at which
+//! diagnosis of each crack depth stops working (the share within tolerance
+//! falls below one half). Estimates can come from `crackdiag` itself or
+//! from someone else's pipeline (a JSON-lines file), scored the same way.
+//!
+//! Everything here is ordered by file name and free of timings, so the same
+//! files give the same report whatever the job count.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+use super::Diagnosis;
+
+/// What counts as a correct diagnosis.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Tolerance {
+    pub depth_pp: f64,
+    /// Location tolerance as a share of each file's shaft length [%].
+    pub location_pct: f64,
+}
+
+impl Tolerance {
+    /// The location tolerance on a shaft of `shaft_mm` [mm].
+    pub fn location_mm(&self, shaft_mm: f64) -> f64 {
+        self.location_pct / 100.0 * shaft_mm
+    }
+}
+
+/// One file's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct FileScore {
+    pub file: String,
+    pub noise_rad_rms: f64,
+    pub shaft_length_mm: f64,
+    pub truth_model: String,
+    pub truth_depth_pct: f64,
+    pub truth_location_mm: f64,
+    pub detected: bool,
+    pub depth_pct: Option<f64>,
+    pub location_mm: Option<f64>,
+    pub depth_error_pp: Option<f64>,
+    pub location_error_mm: Option<f64>,
+    pub within_tolerance: bool,
+    pub ambiguous: bool,
+    /// Why a file could not be diagnosed (then it counts as a miss).
+    pub failure: Option<String>,
+}
+
+impl FileScore {
+    fn cracked(&self) -> bool {
+        self.truth_model != "none"
+    }
+}
+
+/// Scores one diagnosis (which must carry the truth).
+pub fn score_diagnosis(d: &Diagnosis, name: &str, shaft_mm: f64, tol: &Tolerance) -> FileScore {
+    let truth = d.truth.as_ref();
+    let est = d.estimate;
+    from_parts(
+        name,
+        d.stated_noise_rad_rms.unwrap_or(f64::NAN),
+        shaft_mm,
+        truth.map_or("unknown", |t| t.model.as_str()),
+        truth.map_or(f64::NAN, |t| t.depth_pct),
+        truth.map_or(f64::NAN, |t| t.location_mm),
+        d.detected,
+        est.map(|e| (e.depth_pct, e.location_mm)),
+        d.ambiguous,
+        tol,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn from_parts(
+    name: &str,
+    noise: f64,
+    shaft_mm: f64,
+    model: &str,
+    depth: f64,
+    location: f64,
+    detected: bool,
+    est: Option<(f64, f64)>,
+    ambiguous: bool,
+    tol: &Tolerance,
+) -> FileScore {
+    let cracked = model != "none";
+    let (de, le) = match (cracked, est) {
+        (true, Some((d, l))) => (Some(d - depth), Some(l - location)),
+        _ => (None, None),
+    };
+    let within = if cracked {
+        detected
+            && matches!((de, le), (Some(a), Some(b)) if a.abs() <= tol.depth_pp && b.abs() <= tol.location_mm(shaft_mm))
+    } else {
+        !detected
+    };
+    FileScore {
+        file: name.to_string(),
+        noise_rad_rms: noise,
+        shaft_length_mm: shaft_mm,
+        truth_model: model.to_string(),
+        truth_depth_pct: depth,
+        truth_location_mm: location,
+        detected,
+        depth_pct: est.map(|e| e.0),
+        location_mm: est.map(|e| e.1),
+        depth_error_pp: de,
+        location_error_mm: le,
+        within_tolerance: within,
+        ambiguous,
+        failure: None,
+    }
+}
+
+/// A file that could not be diagnosed.
+pub fn failed(name: &str, noise: f64, truth: Option<&super::Truth>, why: String) -> FileScore {
+    let mut s = from_parts(
+        name,
+        noise,
+        f64::NAN,
+        truth.map_or("unknown", |t| t.model.as_str()),
+        truth.map_or(f64::NAN, |t| t.depth_pct),
+        truth.map_or(f64::NAN, |t| t.location_mm),
+        false,
+        None,
+        false,
+        &Tolerance {
+            depth_pp: 0.0,
+            location_pct: 0.0,
+        },
+    );
+    s.within_tolerance = false;
+    s.failure = Some(why);
+    s
+}
+
+/// One row of the summary by noise level (or by crack and noise level).
+#[derive(Debug, Clone, Serialize)]
+pub struct SummaryRow {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crack: Option<String>,
+    pub noise_rad_rms: f64,
+    pub files: usize,
+    pub cracked: usize,
+    /// Cracked files detected / cracked files.
+    pub detection_rate: f64,
+    /// Uncracked files reported cracked / uncracked files (NaN if none).
+    pub false_alarm_rate: f64,
+    pub depth_mae_pp: f64,
+    pub location_mae_mm: f64,
+    /// Cracked files detected and within tolerance / cracked files.
+    pub within_tolerance: f64,
+    pub ambiguous: f64,
+    pub failures: usize,
+}
+
+fn summarise(crack: Option<String>, noise: f64, rows: &[&FileScore]) -> SummaryRow {
+    let cracked: Vec<&&FileScore> = rows.iter().filter(|r| r.cracked()).collect();
+    let clean: Vec<&&FileScore> = rows.iter().filter(|r| !r.cracked()).collect();
+    let share = |n: usize, of: usize| {
+        if of == 0 {
+            f64::NAN
+        } else {
+            n as f64 / of as f64
+        }
+    };
+    let mae = |f: fn(&FileScore) -> Option<f64>| {
+        let v: Vec<f64> = cracked.iter().filter_map(|r| f(r)).map(f64::abs).collect();
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    SummaryRow {
+        crack,
+        noise_rad_rms: noise,
+        files: rows.len(),
+        cracked: cracked.len(),
+        detection_rate: share(cracked.iter().filter(|r| r.detected).count(), cracked.len()),
+        false_alarm_rate: share(clean.iter().filter(|r| r.detected).count(), clean.len()),
+        depth_mae_pp: mae(|r| r.depth_error_pp),
+        location_mae_mm: mae(|r| r.location_error_mm),
+        within_tolerance: share(
+            cracked.iter().filter(|r| r.within_tolerance).count(),
+            cracked.len(),
+        ),
+        ambiguous: share(
+            cracked.iter().filter(|r| r.ambiguous).count(),
+            cracked.len(),
+        ),
+        failures: rows.iter().filter(|r| r.failure.is_some()).count(),
+    }
+}
+
+/// Noise levels as sortable keys (bit patterns of non-negative floats sort
+/// like the floats).
+fn key(x: f64) -> u64 {
+    if x.is_nan() {
+        u64::MAX
+    } else {
+        x.max(0.0).to_bits()
+    }
+}
+
+/// The report over a set of scored files.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub tolerance: Tolerance,
+    pub files: Vec<FileScore>,
+    pub by_noise: Vec<SummaryRow>,
+    pub by_crack: Vec<SummaryRow>,
+    /// For each truth depth: the noise levels between which the share
+    /// within tolerance first falls below one half.
+    pub breakdown: Vec<Breakdown>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Breakdown {
+    pub depth_pct: f64,
+    /// Highest noise level at which diagnosis still works (share >= 1/2), if any.
+    pub works_up_to_rad_rms: Option<f64>,
+    /// Lowest noise level at which it no longer does, if any.
+    pub fails_from_rad_rms: Option<f64>,
+}
+
+/// Builds the report; `files` are sorted by name first.
+pub fn report(mut files: Vec<FileScore>, tol: Tolerance) -> Report {
+    files.sort_by(|a, b| a.file.cmp(&b.file));
+    let mut by_noise: BTreeMap<u64, Vec<&FileScore>> = BTreeMap::new();
+    let mut by_crack: BTreeMap<(String, u64, u64, u64), Vec<&FileScore>> = BTreeMap::new();
+    for f in &files {
+        by_noise.entry(key(f.noise_rad_rms)).or_default().push(f);
+        if f.cracked() {
+            by_crack
+                .entry((
+                    f.truth_model.clone(),
+                    key(f.truth_depth_pct),
+                    key(f.truth_location_mm),
+                    key(f.noise_rad_rms),
+                ))
+                .or_default()
+                .push(f);
+        }
+    }
+    let noise_rows: Vec<SummaryRow> = by_noise
+        .iter()
+        .map(|(k, v)| summarise(None, f64::from_bits(*k), v))
+        .collect();
+    let crack_rows: Vec<SummaryRow> = by_crack
+        .iter()
+        .map(|((m, d, l, n), v)| {
+            let label = format!("{m} {}% at {} mm", f64::from_bits(*d), f64::from_bits(*l));
+            summarise(Some(label), f64::from_bits(*n), v)
+        })
+        .collect();
+    // Breakdown per truth depth, over all locations.
+    let mut by_depth: BTreeMap<u64, BTreeMap<u64, Vec<&FileScore>>> = BTreeMap::new();
+    for f in files.iter().filter(|f| f.cracked()) {
+        by_depth
+            .entry(key(f.truth_depth_pct))
+            .or_default()
+            .entry(key(f.noise_rad_rms))
+            .or_default()
+            .push(f);
+    }
+    let breakdown = by_depth
+        .iter()
+        .map(|(d, levels)| {
+            let mut works = None;
+            let mut fails = None;
+            for (n, v) in levels {
+                let ok = v.iter().filter(|f| f.within_tolerance).count() * 2 >= v.len();
+                if ok && fails.is_none() {
+                    works = Some(f64::from_bits(*n));
+                } else if !ok && fails.is_none() {
+                    fails = Some(f64::from_bits(*n));
+                }
+            }
+            Breakdown {
+                depth_pct: f64::from_bits(*d),
+                works_up_to_rad_rms: works,
+                fails_from_rad_rms: fails,
+            }
+        })
+        .collect();
+    Report {
+        tolerance: tol,
+        files,
+        by_noise: noise_rows,
+        by_crack: crack_rows,
+        breakdown,
+    }
+}
+
+fn pct(x: f64) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else {
+        format!("{:.0} %", 100.0 * x)
+    }
+}
+
+fn num(x: f64, digits: usize) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else {
+        format!("{x:.digits$}")
+    }
+}
+
+impl Report {
+    /// The report as Markdown.
+    pub fn markdown(&self, title: &str) -> String {
+        let mut o = String::new();
+        let t = &self.tolerance;
+        o.push_str(&format!("# {title}\n\n"));
+        o.push_str(&format!(
+            "{} files. A diagnosis is within tolerance when the crack is detected and the estimate is within \
+             {} pp of depth and {} % of the shaft length in location of the truth; an uncracked file is within tolerance when no \
+             crack is detected. Noise is the stated probe resolution (equivalent tilt, rad RMS per sample).\n\n",
+            self.files.len(),
+            t.depth_pp,
+            t.location_pct
+        ));
+        o.push_str("## By noise level\n\n");
+        o.push_str("| noise [rad RMS] | files | detection rate | false alarms | depth MAE [pp] | location MAE [mm] | within tolerance | ambiguous |\n");
+        o.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        for r in &self.by_noise {
+            o.push_str(&format!(
+                "| {:.0e} | {} | {} | {} | {} | {} | {} | {} |\n",
+                r.noise_rad_rms,
+                r.files,
+                pct(r.detection_rate),
+                pct(r.false_alarm_rate),
+                num(r.depth_mae_pp, 2),
+                num(r.location_mae_mm, 2),
+                pct(r.within_tolerance),
+                pct(r.ambiguous)
+            ));
+        }
+        o.push_str("\n## By crack and noise level\n\n");
+        o.push_str("| crack | noise [rad RMS] | files | detected | depth MAE [pp] | location MAE [mm] | within tolerance | ambiguous |\n");
+        o.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+        for r in &self.by_crack {
+            o.push_str(&format!(
+                "| {} | {:.0e} | {} | {} | {} | {} | {} | {} |\n",
+                r.crack.as_deref().unwrap_or(""),
+                r.noise_rad_rms,
+                r.files,
+                pct(r.detection_rate),
+                num(r.depth_mae_pp, 2),
+                num(r.location_mae_mm, 2),
+                pct(r.within_tolerance),
+                pct(r.ambiguous)
+            ));
+        }
+        o.push_str("\n## Where diagnosis stops working\n\n");
+        for b in &self.breakdown {
+            let line = match (b.works_up_to_rad_rms, b.fails_from_rad_rms) {
+                (Some(w), Some(f)) => format!(
+                    "- {} % cracks: within tolerance in at least half the runs up to {:.0e} rad RMS, not from {:.0e} rad RMS on.\n",
+                    b.depth_pct, w, f
+                ),
+                (Some(w), None) => format!(
+                    "- {} % cracks: within tolerance in at least half the runs at every level tested (up to {:.0e} rad RMS).\n",
+                    b.depth_pct, w
+                ),
+                (None, Some(f)) => format!(
+                    "- {} % cracks: not within tolerance in half the runs even at the lowest level tested ({:.0e} rad RMS).\n",
+                    b.depth_pct, f
+                ),
+                (None, None) => String::new(),
+            };
+            o.push_str(&line);
+        }
+        let failures: Vec<&FileScore> = self.files.iter().filter(|f| f.failure.is_some()).collect();
+        if !failures.is_empty() {
+            o.push_str("\n## Files that could not be diagnosed\n\n");
+            for f in failures {
+                o.push_str(&format!(
+                    "- {}: {}\n",
+                    f.file,
+                    f.failure.as_deref().unwrap_or("")
+                ));
+            }
+        }
+        o
+    }
+}
+
+/// One line of an estimates file from another pipeline.
+#[derive(Debug, Clone, Deserialize)]
+pub struct ExternalEstimate {
+    /// The recording's file name (or path), or its case id (file stem).
+    #[serde(default)]
+    pub file: Option<String>,
+    #[serde(default, alias = "case", alias = "id")]
+    pub case_id: Option<String>,
+    #[serde(default)]
+    pub detected: Option<bool>,
+    pub depth_pct: Option<f64>,
+    pub location_mm: Option<f64>,
+    #[serde(default)]
+    pub ambiguous: Option<bool>,
+}
+
+impl ExternalEstimate {
+    /// The case id this estimate is for: the file stem or the given id.
+    pub fn case(&self) -> Option<String> {
+        self.case_id.clone().or_else(|| {
+            self.file.as_ref().and_then(|f| {
+                Path::new(f)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+            })
+        })
+    }
+}
+
+/// Reads a JSON-lines estimates file; errors name the line.
+pub fn read_estimates(path: &Path) -> Result<BTreeMap<String, ExternalEstimate>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut out = BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let ctx = || format!("{} line {}", path.display(), i + 1);
+        let e: ExternalEstimate = serde_json::from_str(line).map_err(|e| Error::Parse {
+            context: ctx(),
+            message: format!("not an estimate object ({{\"file\" or \"case_id\", \"depth_pct\", \"location_mm\"}}): {e}"),
+        })?;
+        let case = e.case().ok_or_else(|| Error::Parse {
+            context: ctx(),
+            message: "an estimate needs \"file\" or \"case_id\"".into(),
+        })?;
+        if out.insert(case.clone(), e).is_some() {
+            return Err(Error::Parse {
+                context: ctx(),
+                message: format!("a second estimate for {case}"),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Scores an external estimate against a file's truth. A missing `detected`
+/// means detected when a depth is given.
+pub fn score_external(
+    name: &str,
+    noise: f64,
+    shaft_mm: f64,
+    truth: &super::Truth,
+    e: Option<&ExternalEstimate>,
+    tol: &Tolerance,
+) -> FileScore {
+    let est = e.and_then(|e| e.depth_pct.zip(e.location_mm));
+    let detected = e.map_or(false, |e| e.detected.unwrap_or(est.is_some()));
+    let mut s = from_parts(
+        name,
+        noise,
+        shaft_mm,
+        &truth.model,
+        truth.depth_pct,
+        truth.location_mm,
+        detected,
+        est,
+        e.and_then(|e| e.ambiguous).unwrap_or(false),
+        tol,
+    );
+    if e.is_none() {
+        s.failure = Some("no estimate for this file".into());
+    }
+    s
+}
+
+/// The recordings named on the command line: files as given, directories
+/// searched (not recursively) for `*.mcap`, sorted.
+pub fn collect_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let rd = std::fs::read_dir(p).map_err(|e| Error::io(p, e))?;
+            for entry in rd {
+                let entry = entry.map_err(|e| Error::io(p, e))?;
+                let path = entry.path();
+                let name = entry.file_name();
+                let name = name.to_string_lossy();
+                if path.extension().is_some_and(|x| x == "mcap") && !name.starts_with('.') {
+                    out.push(path);
+                }
+            }
+        } else if p.is_file() {
+            out.push(p.clone());
+        } else {
+            return Err(Error::io(
+                p,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory"),
+            ));
+        }
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}

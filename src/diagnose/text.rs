@@ -1,0 +1,145 @@
+//! The diagnosis as a vibration engineer reads it on a terminal: what was
+//! measured, whether a crack is there, where and how deep, how sure, and
+//! (for a simulated run) how far from the truth.
+
+use std::fmt::Write;
+
+use super::{Diagnosis, Method};
+
+/// A few lines per section, in edge units (Hz, rad, % of diameter, mm).
+pub fn summary(d: &Diagnosis) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "file:        {}", d.file);
+    let p = &d.profile;
+    let _ = writeln!(
+        o,
+        "profile:     {} {:.2}-{:.2} Hz{}{} ({})",
+        p.kind,
+        p.min_hz,
+        p.max_hz,
+        if p.rate_hz_per_s != 0.0 {
+            format!(" at {:.3} Hz/s", p.rate_hz_per_s)
+        } else {
+            String::new()
+        },
+        if p.plateaus > 0 {
+            format!(", {} plateaus", p.plateaus)
+        } else {
+            String::new()
+        },
+        p.ramp_handling
+    );
+    let s = &d.signals;
+    let _ = writeln!(
+        o,
+        "signals:     {} samples, {} revolutions, {} clipped, noise {:.3e} rad RMS per sample",
+        s.samples, s.revolutions, s.clipped_samples, d.measured.noise_rad_rms
+    );
+    match (d.measured.resonance_2x_hz, d.measured.peak_2x_rad) {
+        (Some(f), Some(a)) => {
+            let _ = writeln!(
+                o,
+                "2X peak:     {f:.4} Hz, {a:.4e} rad forward ({} from {} Bode points{})",
+                if p.kind == "run-up" || p.kind == "coast-down" {
+                    "apparent, shifted by the sweep"
+                } else {
+                    "steady"
+                },
+                d.measured.bode_points,
+                if d.measured.peak_points > 0 {
+                    format!(", fit over {}", d.measured.peak_points)
+                } else {
+                    String::new()
+                }
+            );
+        }
+        _ => {
+            let _ = writeln!(o, "2X peak:     none");
+        }
+    }
+    let det = &d.detection;
+    let _ = writeln!(
+        o,
+        "detection:   {} (2X statistic {:.1} vs threshold {:.1} over {} bins, false-alarm rate {})",
+        if d.detected {
+            "CRACK DETECTED"
+        } else {
+            "no crack detected"
+        },
+        det.statistic,
+        det.threshold,
+        det.bins,
+        det.false_alarm_rate
+    );
+    if let Some(pr) = &d.paper {
+        let _ = writeln!(
+            o,
+            "paper:       identifiers {:.4} Hz, {:.4e} rad{}; tie rule: {}",
+            pr.resonance_2x_hz,
+            pr.peak_2x_rad,
+            if pr.ramp_corrected {
+                " (corrected for the sweep)"
+            } else {
+                ""
+            },
+            pr.tie_rule
+        );
+    }
+    if !d.candidates.is_empty() {
+        let list: Vec<String> = d
+            .candidates
+            .iter()
+            .map(|c| format!("{:.2} % at {:.2} mm", c.depth_pct, c.location_mm))
+            .collect();
+        let _ = writeln!(
+            o,
+            "candidates:  {}{}",
+            list.join("; "),
+            if d.ambiguous { " (ambiguous)" } else { "" }
+        );
+    }
+    match &d.estimate {
+        Some(e) => {
+            let unc = match (e.depth_std_pp, e.location_std_mm) {
+                (Some(a), Some(b)) => format!(" (1 sigma: {a:.2} pp, {b:.2} mm)"),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                o,
+                "estimate:    {} crack {:.2} % of diameter deep at {:.2} mm from the support{unc} [{}]",
+                d.assume,
+                e.depth_pct,
+                e.location_mm,
+                match d.method {
+                    Method::Fit => "fit",
+                    Method::Paper => "paper",
+                }
+            );
+        }
+        None => {
+            let _ = writeln!(o, "estimate:    none");
+        }
+    }
+    if let Some(f) = &d.fit {
+        let _ = writeln!(
+            o,
+            "fit:         reduced chi2 {:.3} over {} dof, depth-location correlation {:.3}",
+            f.chi2_reduced, f.dof, f.correlation
+        );
+    }
+    if let Some(t) = &d.truth {
+        let _ = write!(
+            o,
+            "truth:       {} {:.2} % at {:.2} mm",
+            t.model, t.depth_pct, t.location_mm
+        );
+        if let Some(e) = &d.error {
+            let _ = write!(o, "; error {:+.2} pp, {:+.2} mm", e.depth_pp, e.location_mm);
+        }
+        let _ = writeln!(o);
+    }
+    for n in &d.notes {
+        let _ = writeln!(o, "note:        {n}");
+    }
+    o
+}

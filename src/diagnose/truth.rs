@@ -1,0 +1,52 @@
+//! The truth a recording carries for scoring (the `truth` metadata record),
+//! read only after an estimate has been made. A recording from a real rig
+//! has none, and the diagnosis then reports no error.
+
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::record::Recording;
+
+/// The metadata record holding the truth.
+pub const TRUTH_METADATA: &str = "truth";
+
+/// The crack the recording was generated with.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Truth {
+    pub model: String,
+    pub depth_pct: f64,
+    pub location_mm: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resonance_2x_hz: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_2x_rad: Option<f64>,
+}
+
+/// The truth of `rec`, if it has a `truth` record.
+pub fn read(rec: &Recording) -> Result<Option<Truth>> {
+    let records = rec.metadata()?;
+    let Some((_, m)) = records.iter().find(|(n, _)| n == TRUTH_METADATA) else {
+        return Ok(None);
+    };
+    let num = |k: &str| m.get(k).and_then(|v| v.trim().parse::<f64>().ok());
+    let model = m
+        .get("crack.model")
+        .cloned()
+        .unwrap_or_else(|| "none".into());
+    let uncracked = model == "none";
+    Ok(Some(Truth {
+        depth_pct: if uncracked {
+            0.0
+        } else {
+            num("crack.depth_pct").unwrap_or(f64::NAN)
+        },
+        location_mm: if uncracked {
+            0.0
+        } else {
+            num("crack.location_mm").unwrap_or(f64::NAN)
+        },
+        resonance_2x_hz: num("resonance_2x_hz").filter(|_| !uncracked),
+        peak_2x_rad: num("peak_2x_rad").filter(|_| !uncracked),
+        model,
+    }))
+}
