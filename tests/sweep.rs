@@ -1,21 +1,58 @@
 //! `crackrig sweep`: datasets that do not depend on how they were made.
 //! The job count, an interruption and resume, or a split into shards give
-//! the same files and the same manifest.
+//! the same files, the same manifest and the same card; the card and
+//! `--verify` hold every recording to its hash.
 
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Output};
 
-fn crackrig(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_crackrig"))
+use sha2::Digest;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crackrig"))
         .args(args)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+fn crackrig(args: &[&str]) -> String {
+    let out = run(args);
     assert!(
         out.status.success(),
         "{args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).unwrap()
+}
+
+/// Runs a command that must fail; gives its stdout and stderr together.
+fn crackrig_fails(args: &[&str]) -> String {
+    let out = run(args);
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!out.status.success(), "{args:?} succeeded: {text}");
+    text
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+fn sweep_into(dir: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "sweep",
+        "fixtures/tiny-sweep.toml",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    crackrig(&args)
 }
 
 /// Every file of a directory with its bytes, sorted by name.
@@ -55,8 +92,15 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
         "2",
     ]);
     let reference = contents(&one);
-    assert_eq!(reference.len(), 5, "four recordings and the manifest");
-    assert!(reference == contents(&two), "--jobs 1 and --jobs 2 differ");
+    assert_eq!(
+        reference.len(),
+        6,
+        "four recordings, the manifest and the card"
+    );
+    assert!(
+        reference == contents(&two),
+        "--jobs 1 and --jobs 2 differ (recordings, manifest.csv or DATASET.md)"
+    );
 
     // The manifest names every factor as a column and lists every case.
     let manifest = String::from_utf8(
@@ -72,6 +116,7 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
     for col in [
         "case_id",
         "file",
+        "sha256",
         "depth_pct",
         "resonance_2x_hz",
         "crack.depth_pct",
@@ -99,7 +144,11 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
         two.to_str().unwrap(),
     ]);
     assert!(out.contains("2 written, 2 already complete"), "{out}");
-    assert!(reference == contents(&two), "the resumed dataset differs");
+    assert!(
+        reference == contents(&two),
+        "the resumed dataset differs (the skipped cases must keep their hashes)"
+    );
+    crackrig(&["sweep", "--verify", two.to_str().unwrap()]);
 
     // Two shards and a merge give the same files and manifest.
     let sharded = root.path().join("sharded");
@@ -120,10 +169,210 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
         "--shard",
         "2/2",
     ]);
+    // A shard cannot write the card: it lacks the other shards' hashes.
+    assert!(!sharded.join("DATASET.md").exists());
     crackrig(&["sweep", "--merge", "-o", s]);
     let merged: Vec<_> = contents(&sharded)
         .into_iter()
         .filter(|f| !f.0.starts_with("manifest-"))
         .collect();
-    assert!(reference == merged, "sharded + merged dataset differs");
+    assert!(
+        reference == merged,
+        "sharded + merged dataset differs (recordings, manifest.csv or DATASET.md)"
+    );
+}
+
+#[test]
+fn merging_part_of_a_sweep_is_refused() {
+    let root = tempfile::tempdir().unwrap();
+    sweep_into(root.path(), &["--shard", "2/2"]);
+    let e = crackrig_fails(&["sweep", "--merge", "--out", root.path().to_str().unwrap()]);
+    assert!(
+        e.contains("2 of the sweep's 4 cases") && e.contains("--shard"),
+        "{e}"
+    );
+    assert!(!root.path().join("manifest.csv").exists());
+    assert!(!root.path().join("DATASET.md").exists());
+    // And --verify says what to do with shard manifests.
+    let e = crackrig_fails(&["sweep", "--verify", root.path().to_str().unwrap()]);
+    assert!(e.contains("--merge"), "{e}");
+}
+
+#[test]
+fn card_lists_every_factor_level_and_hash() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path();
+    sweep_into(dir, &[]);
+    let card = std::fs::read_to_string(dir.join("DATASET.md")).unwrap();
+
+    let sweep =
+        crackrig::scenario::Sweep::from_file(Path::new("fixtures/tiny-sweep.toml")).unwrap();
+    assert!(card.starts_with("# Dataset `tiny-sweep`\n"), "{card}");
+    assert!(card.contains(&format!("crackrig {}", env!("CARGO_PKG_VERSION"))));
+    assert!(card.contains("crackrig sweep fixtures/tiny-sweep.toml --out DIR"));
+    assert!(card.contains("`fixtures/tiny-gfc.toml`"));
+    // Nothing tied to this machine or this run.
+    let here = std::env::current_dir().unwrap();
+    for tied in [dir.to_str().unwrap(), here.to_str().unwrap()] {
+        assert!(!card.contains(tied), "the card names {tied}");
+    }
+    for (key, levels) in &sweep.factors {
+        let row = card
+            .lines()
+            .find(|l| l.starts_with(&format!("| `{key}` |")))
+            .unwrap_or_else(|| panic!("no row for factor {key}"));
+        for level in levels {
+            assert!(
+                row.contains(&format!("`{level}`")),
+                "{key} = {level}: {row}"
+            );
+        }
+    }
+    // The seed policy, the truth columns and the layout are there.
+    assert!(card.contains("every case has the seed 7"), "{card}");
+    for needle in [
+        "`resonance_2x_hz` | Hz",
+        "`peak_2x_rad` | rad",
+        "`location_mm` | mm",
+        "`/rig/probes` | `crackrig.v1.ProbeBlock`",
+        "`/truth/crack` | `crackrig.v1.TruthCrack`",
+        "`probe_a` | V",
+        "`rig.shaft_length_mm` | `88.9` | mm",
+        "`rig.preset` | `paper`",
+        "crackdiag score DIR",
+    ] {
+        assert!(card.contains(needle), "{needle} missing from the card");
+    }
+
+    // Every recording is listed with the hash of its bytes, as in the manifest.
+    let listed: Vec<(String, String)> = card
+        .lines()
+        .filter_map(|l| {
+            let (hash, file) = l.split_once("  ")?;
+            (hash.len() == 64 && hash.chars().all(|c| c.is_ascii_hexdigit()))
+                .then(|| (file.to_string(), hash.to_string()))
+        })
+        .collect();
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".mcap"))
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 4);
+    assert_eq!(
+        listed.iter().map(|l| l.0.clone()).collect::<Vec<_>>(),
+        files
+    );
+    let mut manifest = csv::Reader::from_path(dir.join("manifest.csv")).unwrap();
+    let header = manifest.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (file_col, sha_col) = (col("file"), col("sha256"));
+    let rows: Vec<csv::StringRecord> = manifest.records().map(|r| r.unwrap()).collect();
+    for (file, hash) in &listed {
+        let actual = sha256_hex(&std::fs::read(dir.join(file)).unwrap());
+        assert_eq!(*hash, actual, "{file}");
+        let row = rows.iter().find(|r| &r[file_col] == file).unwrap();
+        assert_eq!(&row[sha_col], hash, "{file} in manifest.csv");
+    }
+}
+
+#[test]
+fn the_cards_python_example_runs() {
+    // The reference readers, which .ci/run installs with pip.
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("data");
+    sweep_into(&dir, &[]);
+    let card = std::fs::read_to_string(dir.join("DATASET.md")).unwrap();
+    let code: String = card
+        .split("```python\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a python block")
+        .to_string();
+    let script = root.path().join("load.py");
+    std::fs::write(&script, code).unwrap();
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(stdout.lines().count(), 4, "{stdout}");
+    assert!(
+        stdout
+            .contains("c0002-depth40-noise0-r0: gfc 40 % at 6.35 mm, true 2X resonance 53.988 Hz"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn verify_finds_changed_missing_and_unlisted_recordings() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path();
+    let d = dir.to_str().unwrap();
+    sweep_into(dir, &[]);
+    let out = crackrig(&["sweep", "--verify", d]);
+    assert!(
+        out.contains("4 of 4 listed recordings match manifest.csv; no unlisted recordings"),
+        "{out}"
+    );
+
+    let victim = "c0001-depth20-noise1e-5-r0.mcap";
+    let path = dir.join(victim);
+    let good = std::fs::read(&path).unwrap();
+
+    // One bit flipped inside one recording.
+    let mut bad = good.clone();
+    bad[good.len() / 2] ^= 0x01;
+    std::fs::write(&path, &bad).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    let line = e
+        .lines()
+        .find(|l| l.contains(victim))
+        .unwrap_or_else(|| panic!("{victim} not named: {e}"));
+    assert!(line.starts_with("mismatch"), "{line}");
+    assert!(
+        line.contains(&sha256_hex(&good)) && line.contains(&sha256_hex(&bad)),
+        "both hashes: {line}"
+    );
+    assert!(e.contains("does not match its manifest: 1 problem"), "{e}");
+    std::fs::write(&path, &good).unwrap();
+    crackrig(&["sweep", "--verify", d]);
+
+    // One recording deleted.
+    std::fs::remove_file(&path).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("missing") && l.contains(victim)),
+        "{e}"
+    );
+    assert!(e.contains("3 of 4 listed recordings match"), "{e}");
+    std::fs::write(&path, &good).unwrap();
+
+    // A recording the manifest does not list.
+    std::fs::write(dir.join("stray.mcap"), &good).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("unlisted") && l.contains("stray.mcap")),
+        "{e}"
+    );
+    assert!(e.contains("4 of 4 listed recordings match"), "{e}");
+    std::fs::remove_file(dir.join("stray.mcap")).unwrap();
+    crackrig(&["sweep", "--verify", d]);
+
+    // Not a dataset at all.
+    let e = crackrig_fails(&[
+        "sweep",
+        "--verify",
+        root.path().join("nope").to_str().unwrap(),
+    ]);
+    assert!(e.contains("nope") && e.contains("no such directory"), "{e}");
 }

@@ -67,19 +67,24 @@ struct SimulateArgs {
 #[derive(Args)]
 struct SweepArgs {
     /// Sweep file (see scenarios/noise-study.toml)
+    #[arg(conflicts_with = "verify")]
     sweep: Option<PathBuf>,
     /// Dataset directory
-    #[arg(short, long)]
-    output: PathBuf,
+    #[arg(short, long, visible_alias = "out", required_unless_present = "verify")]
+    output: Option<PathBuf>,
     /// Worker threads (0 = all cores)
     #[arg(long, default_value_t = 0)]
     jobs: usize,
     /// Write only shard K of N (cases with index % N == K - 1), e.g. 2/8
     #[arg(long, default_value = "1/1")]
     shard: String,
-    /// Join the shard manifests of the output directory into manifest.csv
-    #[arg(long)]
+    /// Join the shard manifests of the output directory into manifest.csv and DATASET.md
+    #[arg(long, conflicts_with = "verify")]
     merge: bool,
+    /// Check a dataset directory: every file of its manifest.csv present with its sha256, and
+    /// every .mcap listed
+    #[arg(long, value_name = "DIR", conflicts_with = "output")]
+    verify: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -338,9 +343,31 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
 }
 
 fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+    if let Some(dir) = &a.verify {
+        let v = dataset::verify::verify(dir)?;
+        for p in &v.problems {
+            println!("{p}");
+        }
+        println!("{}", v.summary());
+        if !v.is_ok() {
+            anyhow::bail!(
+                "{} does not match its manifest: {} problem{} (listed above)",
+                dir.display(),
+                v.problems.len(),
+                if v.problems.len() == 1 { "" } else { "s" }
+            );
+        }
+        return Ok(());
+    }
+    let Some(output) = &a.output else {
+        anyhow::bail!("give the dataset directory with --out DIR");
+    };
     if a.merge {
-        let out = dataset::merge_manifests(&a.output)?;
-        println!("wrote {}", out.display());
+        let m = dataset::merge_manifests(output)?;
+        println!(
+            "merged {} shards ({} cases): wrote {} and {}",
+            m.shards, m.cases, m.manifest, m.card
+        );
         return Ok(());
     }
     let Some(path) = &a.sweep else {
@@ -349,15 +376,18 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let sweep = Sweep::from_file(path)?;
     let shard = dataset::Shard::parse(&a.shard)?;
     let t0 = std::time::Instant::now();
-    let s = dataset::run_sweep(&sweep, &a.output, a.jobs, shard, true)?;
+    let s = dataset::run_sweep(&sweep, path, output, a.jobs, shard, true)?;
     println!(
-        "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}",
+        "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}{}",
         sweep.name,
         s.cases,
         s.written,
         s.skipped,
         t0.elapsed().as_secs_f64(),
-        s.manifest
+        s.manifest,
+        s.card
+            .as_ref()
+            .map_or(String::new(), |c| format!(", card {c}"))
     );
     Ok(())
 }

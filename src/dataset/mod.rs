@@ -1,14 +1,18 @@
-//! Datasets: a sweep written as one recording per case plus `manifest.csv`
-//! (case id, file, every factor, seed and the truth), in parallel across
-//! cores, resumable and shardable.
-//!
-//! Resuming: a case whose file exists and opens as a complete recording is
-//! skipped; everything else is (re)written, so rerunning an interrupted
-//! sweep completes it. Sharding: `--shard K/N` takes the cases with
-//! `index % N == K - 1`, so N machines under any batch scheduler write
-//! disjoint parts; each writes `manifest-K-of-N.csv`, and `--merge` joins
-//! the shard manifests into `manifest.csv` in case order. Every case's
-//! bytes depend only on its scenario, never on the job count or shard.
+//! Datasets: a sweep written as one recording per case, in parallel across
+//! cores, plus `manifest.csv` (case id, file, its sha256, seed, the truth and
+//! one column per factor) and the dataset card `DATASET.md` ([`card`]);
+//! [`verify`] checks a dataset against its manifest later. A case whose file
+//! exists and opens as a complete recording is skipped but still hashed, so
+//! rerunning an interrupted sweep completes it. `--shard K/N` takes the cases
+//! with `index % N == K - 1`, so N machines under any batch scheduler write
+//! disjoint parts, each with `manifest-K-of-N.csv` and
+//! `manifest-K-of-N.card.json`; `--merge` joins them into `manifest.csv` and
+//! `DATASET.md`. A case's bytes depend only on its scenario, and the card only
+//! on the sweep and `manifest.csv`, so neither the job count nor the sharding
+//! changes a byte of the dataset.
+
+pub mod card;
+pub mod verify;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -53,12 +57,23 @@ impl Shard {
     /// The manifest this shard writes.
     pub fn manifest_name(&self) -> String {
         if self.count == 1 {
-            "manifest.csv".into()
+            MANIFEST.into()
         } else {
             format!("manifest-{}-of-{}.csv", self.index, self.count)
         }
     }
+
+    /// What a shard of a split sweep keeps for the card that `--merge`
+    /// writes (next to its manifest, and named after it).
+    pub fn card_spec_name(&self) -> String {
+        format!("manifest-{}-of-{}.card.json", self.index, self.count)
+    }
 }
+
+/// Name of the manifest of a whole (unsharded or merged) dataset.
+pub const MANIFEST: &str = "manifest.csv";
+/// Name of the dataset card beside the manifest.
+pub const CARD: &str = "DATASET.md";
 
 /// One row of `manifest.csv`.
 #[derive(Debug, Clone)]
@@ -66,6 +81,8 @@ struct Row {
     case_index: usize,
     case_id: String,
     file: String,
+    /// Hex SHA-256 of the whole recording file.
+    sha256: String,
     seed: u64,
     replicate: u32,
     /// The case's factor levels (dotted key, TOML value text).
@@ -83,10 +100,13 @@ struct Row {
 }
 
 impl Row {
-    const COLUMNS: [&'static str; 15] = [
+    /// The fixed columns, before one column per factor. The card describes
+    /// each of them ([`card::MANIFEST_COLUMNS`] must list them all).
+    const COLUMNS: [&'static str; 16] = [
         "case_index",
         "case_id",
         "file",
+        "sha256",
         "seed",
         "replicate",
         "crack_model",
@@ -106,6 +126,7 @@ impl Row {
             self.case_index.to_string(),
             self.case_id.clone(),
             self.file.clone(),
+            self.sha256.clone(),
             self.seed.to_string(),
             self.replicate.to_string(),
             self.crack_model.clone(),
@@ -129,22 +150,54 @@ pub struct SweepSummary {
     pub written: u64,
     pub skipped: u64,
     pub manifest: String,
+    /// The dataset card, written by an unsharded run only (a shard cannot
+    /// know the other shards' hashes; `--merge` writes it).
+    pub card: Option<String>,
 }
 
 fn is_complete(path: &Path) -> bool {
     Recording::open(path).is_ok_and(|r| r.is_complete())
 }
 
+/// Hex SHA-256 of a file's bytes, read in blocks so that a large recording
+/// is never held in memory twice.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    use sha2::Digest;
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut hasher = sha2::Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buf[..n]);
+    }
+    Ok(hex(&hasher.finalize()))
+}
+
+fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write;
+    bytes.iter().fold(String::with_capacity(64), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    })
+}
+
 /// Runs the cases of `sweep` that `shard` takes into `dir` with `jobs`
-/// threads (0 = all cores).
+/// threads (0 = all cores). `source` is the sweep file as the user named
+/// it, for the card's command that regenerates the dataset.
 pub fn run_sweep(
     sweep: &Sweep,
+    source: &Path,
     dir: &Path,
     jobs: usize,
     shard: Shard,
     progress: bool,
 ) -> Result<SweepSummary> {
     sweep.validate_all()?;
+    let spec = card::CardSpec::new(sweep, source)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let cases: Vec<Case> = sweep
         .cases()
@@ -180,12 +233,16 @@ pub fn run_sweep(
                         .map_err(|e| Error::Model(format!("case {}: {e}", case.id)))?;
                     written.fetch_add(1, Ordering::Relaxed);
                 }
+                // Hashed from the file on disk either way, so a resumed
+                // case gets the hash of the bytes that are really there.
+                let sha256 = sha256_file(&path)?;
                 bar.inc(1);
                 let t = truth(&scenario)?;
                 Ok(Row {
                     case_index: case.index,
                     case_id: case.id.clone(),
                     file,
+                    sha256,
                     seed: case.seed,
                     replicate: case.replicate,
                     levels: case.factors.clone(),
@@ -207,11 +264,20 @@ pub fn run_sweep(
     let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
     let manifest = dir.join(shard.manifest_name());
     write_manifest(&manifest, sweep, &rows)?;
+    let card = if shard.count == 1 {
+        let path = dir.join(CARD);
+        card::write_card(&path, &spec, &manifest)?;
+        Some(path.display().to_string())
+    } else {
+        spec.write(&dir.join(shard.card_spec_name()))?;
+        None
+    };
     Ok(SweepSummary {
         cases: cases.len(),
         written: written.into_inner(),
         skipped: skipped.into_inner(),
         manifest: manifest.display().to_string(),
+        card,
     })
 }
 
@@ -241,9 +307,26 @@ fn write_manifest(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
     })
 }
 
+/// What `--merge` wrote.
+#[derive(Debug, Clone, Serialize)]
+pub struct MergeSummary {
+    pub shards: usize,
+    pub cases: usize,
+    pub manifest: String,
+    pub card: String,
+}
+
+fn parse_err(p: &Path, message: impl std::fmt::Display) -> Error {
+    Error::Parse {
+        context: p.display().to_string(),
+        message: message.to_string(),
+    }
+}
+
 /// Joins the shard manifests in `dir` into `manifest.csv`, in case order,
-/// checking that no case is missing or repeated.
-pub fn merge_manifests(dir: &Path) -> Result<PathBuf> {
+/// checking that every case of the sweep is there exactly once, and writes
+/// the card from the shards' card specs.
+pub fn merge_manifests(dir: &Path) -> Result<MergeSummary> {
     let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -260,39 +343,25 @@ pub fn merge_manifests(dir: &Path) -> Result<PathBuf> {
             dir.display()
         )));
     }
+    let spec = card::CardSpec::merge(&parts)?;
     let mut header: Option<csv::StringRecord> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
     for p in &parts {
-        let mut r = csv::Reader::from_path(p).map_err(|e| Error::Parse {
-            context: p.display().to_string(),
-            message: e.to_string(),
-        })?;
-        let h = r
-            .headers()
-            .map_err(|e| Error::Parse {
-                context: p.display().to_string(),
-                message: e.to_string(),
-            })?
-            .clone();
+        let mut r = csv::Reader::from_path(p).map_err(|e| parse_err(p, e))?;
+        let h = r.headers().map_err(|e| parse_err(p, e))?.clone();
         if header.as_ref().is_some_and(|x| *x != h) {
-            return Err(Error::Parse {
-                context: p.display().to_string(),
-                message: "its columns differ from the other shards' manifests".into(),
-            });
+            return Err(parse_err(
+                p,
+                "its columns differ from the other shards' manifests",
+            ));
         }
         header = Some(h);
         for rec in r.records() {
-            let rec = rec.map_err(|e| Error::Parse {
-                context: p.display().to_string(),
-                message: e.to_string(),
-            })?;
-            let idx: usize =
-                rec.get(0)
-                    .and_then(|v| v.parse().ok())
-                    .ok_or_else(|| Error::Parse {
-                        context: p.display().to_string(),
-                        message: "a row without a case_index".into(),
-                    })?;
+            let rec = rec.map_err(|e| parse_err(p, e))?;
+            let idx: usize = rec
+                .get(0)
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| parse_err(p, "a row without a case_index"))?;
             rows.push((idx, rec));
         }
     }
@@ -305,7 +374,25 @@ pub fn merge_manifests(dir: &Path) -> Result<PathBuf> {
             )));
         }
     }
-    let out = dir.join("manifest.csv");
+    // A card for part of a sweep would misstate the dataset it describes.
+    if rows.len() != spec.cases || rows.last().is_some_and(|r| r.0 + 1 != spec.cases) {
+        let have: std::collections::BTreeSet<usize> = rows.iter().map(|r| r.0).collect();
+        let missing: Vec<usize> = (0..spec.cases).filter(|i| !have.contains(i)).collect();
+        return Err(Error::Model(format!(
+            "{}: the shard manifests hold {} of the sweep's {} cases (missing case {}{}): \
+             run the missing shards (--shard K/N) into this directory, then --merge again",
+            dir.display(),
+            rows.len(),
+            spec.cases,
+            missing.first().map_or("?".into(), |i| i.to_string()),
+            if missing.len() > 1 {
+                format!(" and {} more", missing.len() - 1)
+            } else {
+                String::new()
+            },
+        )));
+    }
+    let out = dir.join(MANIFEST);
     let header = header.unwrap_or_default();
     write_atomically(&out, |tmp| {
         let mut w = csv::Writer::from_path(tmp).map_err(|e| Error::Model(e.to_string()))?;
@@ -316,7 +403,14 @@ pub fn merge_manifests(dir: &Path) -> Result<PathBuf> {
         }
         w.flush().map_err(|e| Error::io(tmp, e))
     })?;
-    Ok(out)
+    let card_path = dir.join(CARD);
+    card::write_card(&card_path, &spec, &out)?;
+    Ok(MergeSummary {
+        shards: parts.len(),
+        cases: rows.len(),
+        manifest: out.display().to_string(),
+        card: card_path.display().to_string(),
+    })
 }
 
 #[cfg(test)]
