@@ -9,8 +9,8 @@
 //! component, the one-revolution phasor of N samples, `X = (2/N) sum x
 //! e^{-ik theta}`, carries complex noise with `E|n|^2 = 4 s^2 / N` on each
 //! of the xi and eta components. `s^2` is estimated from the scatter of the
-//! 2X phasor between consecutive revolutions: the second difference `X[k+1]
-//! - 2 X[k] + X[k-1]` cancels a signal that changes linearly, so its squared
+//! 2X phasor between consecutive revolutions: the second difference
+//! `X[k+1] - 2 X[k] + X[k-1]` cancels a signal that changes linearly, so its squared
 //! norm (summed over both components and scaled by N) is `24 s^2` times a
 //! Gamma(2, 1) variable under noise; the median over the run, divided by
 //! `24 x 1.678` (the Gamma(2, 1) median), is robust to the few revolutions

@@ -196,10 +196,18 @@ fn collect(rec: &Recording) -> Result<(Vec<ProbeBlock>, Vec<KeyphasorPulse>)> {
     .collect();
     if !missing.is_empty() {
         let have: Vec<String> = rec.channels().into_iter().map(|c| c.topic).collect();
+        let cut = if rec.is_complete() {
+            String::new()
+        } else {
+            format!(
+                " in the intact prefix of this incomplete file ({})",
+                rec.problem().unwrap_or("cut short")
+            )
+        };
         return Err(Error::Parse {
             context: rec.path().display().to_string(),
             message: format!(
-                "no messages on {} (channels in the file: {}); the analyzer needs the probe voltages \
+                "no messages on {}{cut} (channels in the file: {}); the analyzer needs the probe voltages \
                  and the keyphasor",
                 missing.join(" and "),
                 if have.is_empty() {

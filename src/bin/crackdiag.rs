@@ -180,7 +180,7 @@ fn options(o: &DiagnoseOpts) -> anyhow::Result<Options> {
 fn run_diagnose(a: DiagnoseArgs) -> anyhow::Result<ExitCode> {
     let mut opts = options(&a.opts)?;
     opts.keep_tilts = a.plot.is_some();
-    let (d, analysis) = diagnose::diagnose(&a.file, &opts)?;
+    let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(|e| {
             anyhow::anyhow!("cannot create --plot directory {}: {e}", dir.display())
@@ -197,6 +197,16 @@ fn run_diagnose(a: DiagnoseArgs) -> anyhow::Result<ExitCode> {
         print!("{}", crackrig::diagnose::text::summary(&d));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A file cut short is refused by default; say how to analyse what is there.
+fn incomplete_hint(e: crackrig::Error) -> anyhow::Error {
+    let text = e.to_string();
+    if text.contains("incomplete") {
+        anyhow::anyhow!("{text}; --allow-incomplete analyses its intact prefix")
+    } else {
+        e.into()
+    }
 }
 
 fn name_of(p: &Path) -> String {
@@ -348,7 +358,7 @@ fn run_report(a: ReportArgs) -> anyhow::Result<ExitCode> {
         keep_tilts: true,
         ..Options::default()
     };
-    let (d, analysis) = diagnose::diagnose(&a.file, &opts)?;
+    let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
     let written = crackrig::diagnose::report::report_plots(
         &d,
         &analysis,

@@ -53,8 +53,11 @@ pub fn paper(space: &CrackSpace, f_meas: f64, a_meas: f64, data: &FitData) -> Pa
     let mut candidates = invert(space, f, a);
     let mut corrected = false;
     if data.transient.is_some() {
-        for _ in 0..3 {
-            let Some(c) = candidates.first().copied() else {
+        for _ in 0..4 {
+            // A sweep flattens the peak, sometimes below every crack on the
+            // contour: then the correction starts from the contour point
+            // nearest in magnitude.
+            let Some(c) = candidates.first().copied().or_else(|| nearest(space, f, a)) else {
                 break;
             };
             let Some(rotor) = space.rotor(c.depth_pct, c.location_mm) else {
@@ -151,4 +154,26 @@ pub fn invert(space: &CrackSpace, f: f64, a: f64) -> Vec<Candidate> {
         (x.depth_pct - y.depth_pct).abs() < 0.05 && (x.location_mm - y.location_mm).abs() < 0.2
     });
     out
+}
+
+/// The point of the contour of `f` whose steady peak is nearest `a` (in ratio).
+fn nearest(space: &CrackSpace, f: f64, a: f64) -> Option<Candidate> {
+    let depths: Vec<f64> = (1..=60)
+        .map(|k| k as f64)
+        .filter(|&d| d <= space.max_depth_pct)
+        .collect();
+    let loc = locus(&space.rig, space.model, space.convention, f, &depths).ok()?;
+    loc.points
+        .iter()
+        .filter(|p| p.peak_2x_rad > 0.0)
+        .min_by(|x, y| {
+            (x.peak_2x_rad / a)
+                .ln()
+                .abs()
+                .total_cmp(&(y.peak_2x_rad / a).ln().abs())
+        })
+        .map(|p| Candidate {
+            depth_pct: p.depth_pct,
+            location_mm: p.location_mm,
+        })
 }

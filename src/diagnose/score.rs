@@ -308,9 +308,13 @@ fn pct(x: f64) -> String {
     }
 }
 
+/// Fixed-point, or two significant digits for values below 0.01 (an
+/// error of 0.004 pp is not 0.00).
 fn num(x: f64, digits: usize) -> String {
     if x.is_nan() {
         "–".into()
+    } else if x != 0.0 && x.abs() < 0.01 {
+        format!("{x:.1e}")
     } else {
         format!("{x:.digits$}")
     }
@@ -463,7 +467,7 @@ pub fn score_external(
     tol: &Tolerance,
 ) -> FileScore {
     let est = e.and_then(|e| e.depth_pct.zip(e.location_mm));
-    let detected = e.map_or(false, |e| e.detected.unwrap_or(est.is_some()));
+    let detected = e.is_some_and(|e| e.detected.unwrap_or(est.is_some()));
     let mut s = from_parts(
         name,
         noise,

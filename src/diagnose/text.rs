@@ -36,6 +36,12 @@ pub fn summary(d: &Diagnosis) -> String {
         s.samples, s.revolutions, s.clipped_samples, d.measured.noise_rad_rms
     );
     match (d.measured.resonance_2x_hz, d.measured.peak_2x_rad) {
+        (Some(f), Some(a)) if !d.detected => {
+            let _ = writeln!(
+                o,
+                "2X peak:     none above the noise (largest 2X {a:.3e} rad at {f:.3} Hz)"
+            );
+        }
         (Some(f), Some(a)) => {
             let _ = writeln!(
                 o,
@@ -101,7 +107,7 @@ pub fn summary(d: &Diagnosis) -> String {
     match &d.estimate {
         Some(e) => {
             let unc = match (e.depth_std_pp, e.location_std_mm) {
-                (Some(a), Some(b)) => format!(" (1 sigma: {a:.2} pp, {b:.2} mm)"),
+                (Some(a), Some(b)) => format!(" (1 sigma: {a:.2e} pp, {b:.2e} mm)"),
                 _ => String::new(),
             };
             let _ = writeln!(

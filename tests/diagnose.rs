@@ -1,0 +1,514 @@
+//! The analyzer against recordings with known truth: zero-noise dwell-step
+//! runs of both crack models, truth-blindness, detection on uncracked runs,
+//! the paper method's sweep correction, scoring over a noise sweep (and of
+//! external estimates), and hostile files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use crackrig::crack::{C45Convention, Crack, CrackModel};
+use crackrig::diagnose::{self, Method, Options};
+use crackrig::scenario::Scenario;
+use crackrig::simulate::{self, simulate};
+use crackrig::{Rig, Rotor};
+
+const CRACKRIG: &str = env!("CARGO_BIN_EXE_crackrig");
+const CRACKDIAG: &str = env!("CARGO_BIN_EXE_crackdiag");
+
+fn quiet() -> simulate::Options {
+    simulate::Options { progress: false }
+}
+
+/// A zero-noise dwell-step run around the crack's 2X peak, with levels out to
+/// 5 Hz below and 2 Hz above it so the fit also sees the level off resonance.
+fn dwell_run(dir: &Path, model: &str, depth: f64, loc: f64) -> PathBuf {
+    let rig = Rig::paper();
+    let m = CrackModel::parse(model).unwrap();
+    let crack = Crack::new(m, depth, loc, C45Convention::Full, &rig).unwrap();
+    let peak = Rotor::new(&rig, &crack)
+        .unwrap()
+        .peak_2x()
+        .unwrap()
+        .speed_hz;
+    let speeds: Vec<String> = [
+        -5.0, -2.0, -1.0, -0.5, -0.3, -0.2, -0.1, -0.05, 0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0, 2.0,
+    ]
+    .iter()
+    .map(|d| format!("{:.4}", peak + d))
+    .collect();
+    let text = format!(
+        "name = \"dwell-{model}-{depth}-{loc}\"\nseed = 3\n[crack]\nmodel = \"{model}\"\ndepth_pct = {depth}\n\
+         location_mm = {loc}\n[speed]\nprofile = \"dwell\"\nspeeds_hz = [{}]\nsettle_s = 3.0\nrecord_s = 1.0\n\
+         [noise]\ntilt_rad_rms = 0.0\n[daq]\nsample_rate_hz = 2000.0\n",
+        speeds.join(", ")
+    );
+    let s = Scenario::from_toml(&text, "test dwell", &[]).unwrap();
+    let out = dir.join(format!("{model}-{depth}-{loc}.mcap"));
+    simulate(&s, &out, &quiet()).unwrap();
+    out
+}
+
+fn ramp_run(dir: &Path, name: &str, sets: &[(&str, &str)]) -> PathBuf {
+    let o: Vec<(String, String)> = sets
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let s = Scenario::from_file(Path::new("fixtures/noise-ramp.toml"), &o).unwrap();
+    let out = dir.join(format!("{name}.mcap"));
+    simulate(&s, &out, &quiet()).unwrap();
+    out
+}
+
+fn opts(method: Method, assume: CrackModel) -> Options {
+    Options {
+        method,
+        assume,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn zero_noise_dwell_runs_recover_cracks_of_both_models() {
+    // Cracks away from any grid point the analyzer uses (its grid has
+    // 2.03 pp and 3.86 mm spacing). Tolerance from the issue: 1 pp of depth,
+    // 2 % of the 88.9 mm shaft.
+    let dir = tempfile::tempdir().unwrap();
+    let l_tol = 0.02 * 88.9;
+    for (model, depth, loc) in [
+        ("gfc", 33.0, 17.3),
+        ("gfc", 47.0, 9.1),
+        ("gfc", 12.0, 41.7),
+        ("notch", 27.0, 12.3),
+        ("notch", 44.0, 5.2),
+        ("notch", 15.0, 33.3),
+    ] {
+        let f = dwell_run(dir.path(), model, depth, loc);
+        let m = CrackModel::parse(model).unwrap();
+        let (d, _) = diagnose::diagnose(&f, &opts(Method::Fit, m)).unwrap();
+        assert!(d.detected, "{model} {depth} {loc}: not detected");
+        assert_eq!(d.profile.kind, "dwell");
+        let e = d.estimate.unwrap();
+        assert!(
+            (e.depth_pct - depth).abs() <= 1.0 && (e.location_mm - loc).abs() <= l_tol,
+            "{model} {depth} % at {loc} mm: estimate {} % at {} mm",
+            e.depth_pct,
+            e.location_mm
+        );
+        let err = d.error.unwrap();
+        assert!((err.depth_pp - (e.depth_pct - depth)).abs() < 1e-9);
+        // The measured steady peak is the model's: the dwell levels bracket
+        // it 0.05 Hz apart and the quadratic fit of 1/|X|^2 reads it to a
+        // small fraction of that.
+        let t = d.truth.as_ref().unwrap();
+        let rig = Rig::paper();
+        let peak = Rotor::new(
+            &rig,
+            &Crack::new(m, depth, loc, C45Convention::Full, &rig).unwrap(),
+        )
+        .unwrap()
+        .peak_2x()
+        .unwrap();
+        let f_meas = d.measured.resonance_2x_hz.unwrap();
+        assert!(
+            (f_meas - peak.speed_hz).abs() < 0.01,
+            "{model}: peak {f_meas} vs {}",
+            peak.speed_hz
+        );
+        let a_meas = d.measured.peak_2x_rad.unwrap();
+        assert!(
+            (a_meas / peak.magnitude_rad - 1.0).abs() < 0.01,
+            "{model}: {a_meas} vs {}",
+            peak.magnitude_rad
+        );
+        assert_eq!(t.model, model);
+    }
+}
+
+#[test]
+fn paper_method_finds_the_crack_on_a_dwell_and_corrects_a_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dwell_run(dir.path(), "gfc", 40.0, 6.35);
+    let (d, _) = diagnose::diagnose(&f, &opts(Method::Paper, CrackModel::Gfc)).unwrap();
+    let p = d.paper.as_ref().unwrap();
+    assert!(!p.ramp_corrected);
+    let e = d.estimate.unwrap();
+    assert!(
+        (e.depth_pct - 40.0).abs() < 0.5 && (e.location_mm - 6.35).abs() < 1.0,
+        "{e:?}"
+    );
+    // At 1 Hz/s the apparent peak is shifted by well over the 0.35 Hz
+    // half-power width; the corrected identifiers must land on the steady
+    // peak (53.988 Hz, 3.94e-3 rad) to within a tenth of that.
+    let f = ramp_run(
+        dir.path(),
+        "ramp",
+        &[
+            ("crack.location_mm", "6.35"),
+            ("noise.tilt_rad_rms", "1e-6"),
+        ],
+    );
+    let (d, _) = diagnose::diagnose(&f, &opts(Method::Paper, CrackModel::Gfc)).unwrap();
+    let apparent = d.measured.resonance_2x_hz.unwrap();
+    let p = d.paper.as_ref().unwrap();
+    assert!(p.ramp_corrected);
+    assert!(
+        apparent - 53.988 > 0.2,
+        "the sweep should shift the apparent peak up: {apparent}"
+    );
+    assert!(
+        (p.resonance_2x_hz - 53.988).abs() < 0.035,
+        "{}",
+        p.resonance_2x_hz
+    );
+    assert!(
+        (p.peak_2x_rad / 3.941e-3 - 1.0).abs() < 0.02,
+        "{}",
+        p.peak_2x_rad
+    );
+    let e = d.estimate.unwrap();
+    assert!((e.depth_pct - 40.0).abs() < 1.0, "{e:?}");
+}
+
+/// A copy of `src` without the truth: no /truth channels, no `truth`
+/// metadata record, no truth.json attachment.
+fn strip_truth(src: &Path, dst: &Path) {
+    let bytes = std::fs::read(src).unwrap();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut ids = std::collections::HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic.starts_with("/truth") {
+            continue;
+        }
+        let id = *ids.entry(m.channel.id).or_insert_with(|| {
+            let schema = m.channel.schema.as_ref().unwrap();
+            let sid = w
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .unwrap();
+            w.add_channel(
+                sid,
+                &m.channel.topic,
+                &m.channel.message_encoding,
+                &m.channel.metadata,
+            )
+            .unwrap()
+        });
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: id,
+                sequence: m.sequence,
+                log_time: m.log_time,
+                publish_time: m.publish_time,
+            },
+            &m.data,
+        )
+        .unwrap();
+    }
+    for idx in &summary.metadata_indexes {
+        let md = mcap::read::metadata(&bytes, idx).unwrap();
+        if md.name != "truth" {
+            w.write_metadata(&md).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn the_estimate_does_not_depend_on_the_truth_in_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = ramp_run(dir.path(), "with-truth", &[("noise.tilt_rad_rms", "5e-5")]);
+    let g = dir.path().join("no-truth.mcap");
+    strip_truth(&f, &g);
+    let rec = crackrig::record::Recording::open(&g).unwrap();
+    assert!(
+        rec.channels()
+            .iter()
+            .all(|c| !c.topic.starts_with("/truth"))
+    );
+    assert!(rec.metadata().unwrap().iter().all(|(n, _)| n != "truth"));
+    for method in [Method::Fit, Method::Paper] {
+        let o = opts(method, CrackModel::Gfc);
+        let (a, _) = diagnose::diagnose(&f, &o).unwrap();
+        let (b, _) = diagnose::diagnose(&g, &o).unwrap();
+        assert!(a.truth.is_some() && b.truth.is_none() && b.error.is_none());
+        let strip = |d: &diagnose::Diagnosis| {
+            let mut v = serde_json::to_value(d).unwrap();
+            let o = v.as_object_mut().unwrap();
+            for k in ["file", "truth", "error"] {
+                o.remove(k);
+            }
+            v
+        };
+        assert_eq!(
+            strip(&a),
+            strip(&b),
+            "{method:?}: the estimate changed without the truth"
+        );
+        assert!(a.estimate.is_some());
+    }
+}
+
+#[test]
+fn uncracked_runs_report_no_crack_and_a_small_crack_is_detected() {
+    let dir = tempfile::tempdir().unwrap();
+    // Five noise draws and the noise-free case (quantisation only): at a
+    // false-alarm rate of 1e-3 none may be flagged.
+    for (k, noise) in ["1e-5", "1e-5", "1e-5", "1e-4", "1e-3", "0"]
+        .iter()
+        .enumerate()
+    {
+        let seed = (100 + k).to_string();
+        let f = ramp_run(
+            dir.path(),
+            &format!("clean-{k}"),
+            &[
+                ("crack.model", "none"),
+                ("noise.tilt_rad_rms", noise),
+                ("seed", &seed),
+            ],
+        );
+        let (d, _) = diagnose::diagnose(&f, &Options::default()).unwrap();
+        assert!(
+            !d.detected,
+            "uncracked run {k} (noise {noise}) flagged: {:?}",
+            d.detection
+        );
+        assert!(d.estimate.is_none());
+        assert!(d.notes.iter().any(|n| n.contains("no crack detected")));
+    }
+    // An 8 % crack at 10 mm has a steady 2X peak of 1.7e-4 rad (less after
+    // the 1 Hz/s sweep flattens it); one revolution's 2X carries 3.5e-5 rad
+    // of noise at 1e-4 rad per sample and 33 samples per revolution, so it
+    // must be seen.
+    let f = ramp_run(
+        dir.path(),
+        "small",
+        &[
+            ("crack.depth_pct", "8"),
+            ("crack.location_mm", "10"),
+            ("noise.tilt_rad_rms", "1e-4"),
+        ],
+    );
+    let (d, _) = diagnose::diagnose(&f, &Options::default()).unwrap();
+    assert!(d.detected, "{:?}", d.detection);
+}
+
+fn run(cmd: &mut Command) -> (i32, String, String) {
+    let out = cmd.output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn score_over_a_noise_sweep_shows_errors_growing_and_is_job_count_independent() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let (code, _, err) = run(Command::new(CRACKRIG)
+        .args(["sweep", "fixtures/noise-sweep.toml", "-o"])
+        .arg(&data));
+    assert_eq!(code, 0, "{err}");
+    let r1 = dir.path().join("r1");
+    let r2 = dir.path().join("r2");
+    let (code, md, err) = run(Command::new(CRACKDIAG)
+        .arg("score")
+        .arg(&data)
+        .arg("-o")
+        .arg(&r1)
+        .args(["--jobs", "1"]));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(Command::new(CRACKDIAG)
+        .arg("score")
+        .arg(&data)
+        .arg("-o")
+        .arg(&r2)
+        .args(["--jobs", "2"]));
+    assert_eq!(code, 0, "{err}");
+    for f in [
+        "results.csv",
+        "summary.csv",
+        "by-crack.csv",
+        "report.md",
+        "accuracy.png",
+        "error.png",
+    ] {
+        let (a, b) = (
+            std::fs::read(r1.join(f)).unwrap(),
+            std::fs::read(r2.join(f)).unwrap(),
+        );
+        assert!(a == b, "{f} differs between --jobs 1 and --jobs 2");
+    }
+    assert!(md.contains("## Where diagnosis stops working"), "{md}");
+    assert!(
+        md.contains("- 20 % cracks:") && md.contains("- 40 % cracks:"),
+        "{md}"
+    );
+    // Errors grow with noise for each crack: the 1e-3 rad runs are worse
+    // than the 1e-7 rad runs by far more than run-to-run scatter.
+    let mut rd = csv::Reader::from_path(r1.join("results.csv")).unwrap();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    let h = rd.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|x| x == name).unwrap();
+    let err_of = |depth: &str, noise: &str| -> f64 {
+        rows.iter()
+            .filter(|r| {
+                r[col("truth_depth_pct")].parse::<f64>().unwrap() == depth.parse::<f64>().unwrap()
+                    && r[col("noise_rad_rms")].parse::<f64>().unwrap()
+                        == noise.parse::<f64>().unwrap()
+            })
+            .map(|r| {
+                r[col("depth_error_pp")].parse::<f64>().unwrap().abs()
+                    + r[col("location_error_mm")].parse::<f64>().unwrap().abs()
+            })
+            .sum()
+    };
+    for depth in ["20", "40"] {
+        let (lo, hi) = (err_of(depth, "1e-7"), err_of(depth, "1e-3"));
+        assert!(
+            hi > 3.0 * lo && hi > err_of(depth, "1e-5"),
+            "{depth} %: error {lo} at 1e-7, {hi} at 1e-3"
+        );
+    }
+
+    // Someone else's estimates: ours, written as JSON lines, score the same.
+    let mut lines = String::new();
+    for f in crackrig::diagnose::score::collect_files(std::slice::from_ref(&data)).unwrap() {
+        let (code, json, err) = run(Command::new(CRACKDIAG)
+            .arg("diagnose")
+            .arg(&f)
+            .arg("--json"));
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let e = &v["estimate"];
+        lines.push_str(&format!(
+            "{{\"file\": \"{}\", \"depth_pct\": {}, \"location_mm\": {}}}\n",
+            f.file_name().unwrap().to_string_lossy(),
+            e["depth_pct"],
+            e["location_mm"]
+        ));
+    }
+    let est = dir.path().join("estimates.jsonl");
+    std::fs::write(&est, lines).unwrap();
+    let r3 = dir.path().join("r3");
+    let (code, _, err) = run(Command::new(CRACKDIAG)
+        .arg("score")
+        .arg("--estimates")
+        .arg(&est)
+        .arg(&data)
+        .arg("-o")
+        .arg(&r3));
+    assert_eq!(code, 0, "{err}");
+    let within = |p: &Path| -> Vec<String> {
+        let mut rd = csv::Reader::from_path(p.join("results.csv")).unwrap();
+        let h = rd.headers().unwrap().clone();
+        let c = h.iter().position(|x| x == "within_tolerance").unwrap();
+        rd.records().map(|r| r.unwrap()[c].to_string()).collect()
+    };
+    assert_eq!(within(&r1), within(&r3));
+    // A malformed estimates line is refused by line number.
+    std::fs::write(
+        &est,
+        "{\"file\": \"x.mcap\", \"depth_pct\": 1, \"location_mm\": 2}\nnot json\n",
+    )
+    .unwrap();
+    let (code, _, err) = run(Command::new(CRACKDIAG)
+        .arg("score")
+        .arg("--estimates")
+        .arg(&est)
+        .arg(&data));
+    assert_ne!(code, 0);
+    assert!(err.contains("line 2"), "{err}");
+}
+
+#[test]
+fn hostile_files_get_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = ramp_run(dir.path(), "good", &[("speed.end_hz", "54")]);
+    let bytes = std::fs::read(&good).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty", Vec::new(), "mcap"),
+        (
+            "text",
+            b"rotor speed,2x amplitude\n50,0.001\n".to_vec(),
+            "mcap",
+        ),
+        (
+            "truncated",
+            bytes[..bytes.len() / 2].to_vec(),
+            "--allow-incomplete",
+        ),
+        (
+            "flipped",
+            {
+                let mut b = bytes.clone();
+                for k in (2000..b.len() - 2000).step_by(997) {
+                    b[k] ^= 0x5a;
+                }
+                b
+            },
+            "",
+        ),
+    ];
+    for (name, data, expect) in cases {
+        let p = dir.path().join(format!("{name}.mcap"));
+        std::fs::write(&p, data).unwrap();
+        let (code, _, err) = run(Command::new(CRACKDIAG).arg("diagnose").arg(&p));
+        assert!(code != 0 && code != 101, "{name}: exit {code}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(
+            err.contains(&*p.file_name().unwrap().to_string_lossy()) || err.contains("mcap"),
+            "{name}: {err}"
+        );
+        assert!(
+            err.to_lowercase().contains(&expect.to_lowercase()),
+            "{name}: expected {expect:?} in {err}"
+        );
+    }
+    // The intact prefix of a truncated file can be analysed, and says so
+    // (a file of several chunks, cut in its last one).
+    let long = ramp_run(dir.path(), "long", &[("daq.sample_rate_hz", "20000")]);
+    let b = std::fs::read(&long).unwrap();
+    let p = dir.path().join("truncated-long.mcap");
+    std::fs::write(&p, &b[..b.len() * 9 / 10]).unwrap();
+    let (code, out, err) = run(Command::new(CRACKDIAG)
+        .arg("diagnose")
+        .arg(&p)
+        .arg("--allow-incomplete"));
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("incomplete") && out.contains("intact prefix"),
+        "{out}"
+    );
+    // A recording without probe channels says what is missing.
+    let p = dir.path().join("no-probes.mcap");
+    {
+        let mut w =
+            mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&p).unwrap())).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        for idx in &summary.metadata_indexes {
+            w.write_metadata(&mcap::read::metadata(&bytes, idx).unwrap())
+                .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let (code, _, err) = run(Command::new(CRACKDIAG).arg("diagnose").arg(&p));
+    assert!(code != 0 && code != 101);
+    assert!(
+        err.contains("/rig/probes") && err.contains("/rig/keyphasor"),
+        "{err}"
+    );
+    // Bad options name the option and the range.
+    let (code, _, err) = run(Command::new(CRACKDIAG)
+        .arg("diagnose")
+        .arg(&good)
+        .args(["--false-alarm-rate", "2"]));
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("--false-alarm-rate") && err.contains("(0, 0.5]"),
+        "{err}"
+    );
+}
