@@ -810,3 +810,32 @@ fn websocket_client_subscribes_to_probes_and_receives_probe_blocks() {
         "{report}"
     );
 }
+
+#[test]
+fn a_websocket_replay_without_clients_plays_on_schedule_and_ends() {
+    // 2 s of data at --rate 10 is 0.2 s of playing; without
+    // --wait-for-subscriber nothing may hold it back for a client. The bound
+    // is generous (a loaded CI machine), the failure it catches is a replay
+    // that never ends.
+    let mut child = crackrig()
+        .args(["replay", FIXTURE, "--rate", "10", "--to", "ws://127.0.0.1:0"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(15);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("a websocket replay with no client did not end within 15 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("0 clients") || err.contains("no client"), "{err}");
+}

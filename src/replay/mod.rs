@@ -893,7 +893,9 @@ pub fn run_until(opts: &ReplayOptions, notes: &mut dyn Write, stop: &AtomicBool)
     let mut passes = 0u64;
     let mut t0 = None;
     let mut ending = Ending::Interrupted;
-    if player.sink.wait_ready(stop) {
+    // Only a replay asked to wait holds back for a subscriber; otherwise it
+    // plays on schedule whether or not anyone is listening.
+    if !opts.wait_for_subscriber || player.sink.wait_ready(stop) {
         ending = Ending::Finished;
         let mut start = Start::FirstMessage;
         loop {
