@@ -53,11 +53,12 @@ pub fn diagnosis_plots(
         .iter()
         .map(|p| (p.speed_hz, p.x2.forward().norm()))
         .collect();
-    let measured_phase: Vec<(f64, f64)> = data
+    let mut measured_phase: Vec<(f64, f64)> = data
         .points
         .iter()
         .map(|p| (p.speed_hz, phase_deg(p.x2.forward())))
         .collect();
+    unwrap(&mut measured_phase);
     let style = if data.points.len() > 200 {
         SeriesStyle::Points
     } else {
@@ -93,14 +94,21 @@ pub fn diagnosis_plots(
                 .collect(),
             style: SeriesStyle::Solid,
         });
+        let mut model_phase: Vec<(f64, f64)> = data
+            .points
+            .iter()
+            .zip(&m)
+            .map(|(p, h)| (p.speed_hz, phase_deg(h.forward() * rot)))
+            .collect();
+        unwrap(&mut model_phase);
+        // Both curves start on the same turn.
+        if let (Some(a), Some(b)) = (phase[0].points.first(), model_phase.first()) {
+            let shift = 360.0 * ((a.1 - b.1) / 360.0).round();
+            model_phase.iter_mut().for_each(|p| p.1 += shift);
+        }
         phase.push(Series {
             label,
-            points: data
-                .points
-                .iter()
-                .zip(&m)
-                .map(|(p, h)| (p.speed_hz, phase_deg(h.forward() * rot)))
-                .collect(),
+            points: model_phase,
             style: SeriesStyle::Solid,
         });
         if data.transient.is_some() {
@@ -146,7 +154,7 @@ pub fn diagnosis_plots(
                     "2X forward phase (model turned by the fitted crack orientation): {name}"
                 ),
                 x_label: "shaft speed [Hz]".into(),
-                y_label: "2X forward phase [deg], arg of e^{+2i theta} coefficient".into(),
+                y_label: "2X forward phase [deg] (angle of the forward whirl phasor)".into(),
                 series: phase,
                 vlines,
                 ..Default::default()
@@ -159,9 +167,25 @@ pub fn diagnosis_plots(
     Ok(out)
 }
 
-/// arg in degrees, unwrapped into (-180, 180].
+/// arg in degrees, in (-180, 180]; [`unwrap`] makes a curve continuous.
 fn phase_deg(z: nalgebra::Complex<f64>) -> f64 {
     z.arg().to_degrees()
+}
+
+/// Adds whole turns so that consecutive phases differ by at most 180
+/// degrees: the swing through a resonance reads as one continuous drop.
+fn unwrap(points: &mut [(f64, f64)]) {
+    let mut offset = 0.0;
+    let mut prev: Option<f64> = None;
+    for p in points.iter_mut() {
+        let raw = p.1;
+        if let Some(q) = prev {
+            let jump = raw + offset - q;
+            offset -= 360.0 * (jump / 360.0).round();
+        }
+        p.1 = raw + offset;
+        prev = Some(p.1);
+    }
 }
 
 fn map_plot(
