@@ -512,3 +512,31 @@ fn hostile_files_get_clear_errors() {
         "{err}"
     );
 }
+
+#[test]
+fn clipped_samples_are_left_out_and_counted() {
+    // A linear range of 1.20-1.34 mm around the 1.27 mm static gap: near
+    // the resonance the 2X tilt (up to ~3e-3 rad x 30 mm = 90 um) drives
+    // the probes out of it. Those samples must be counted and the probes
+    // left out of the solve, and the crack still found.
+    let dir = tempfile::tempdir().unwrap();
+    let f = ramp_run(
+        dir.path(),
+        "clipped",
+        &[
+            ("crack.location_mm", "6.35"),
+            ("probes.linear_range_mm", "[1.20, 1.34]"),
+            ("noise.tilt_rad_rms", "1e-6"),
+        ],
+    );
+    let (d, _) = diagnose::diagnose(&f, &Options::default()).unwrap();
+    assert!(d.signals.clipped_samples > 100, "{:?}", d.signals);
+    assert!(
+        d.notes.iter().any(|n| n.contains("linear range")),
+        "{:?}",
+        d.notes
+    );
+    assert!(d.detected);
+    let e = d.estimate.unwrap();
+    assert!((e.depth_pct - 40.0).abs() < 2.0, "{e:?}");
+}
