@@ -540,3 +540,87 @@ fn clipped_samples_are_left_out_and_counted() {
     let e = d.estimate.unwrap();
     assert!((e.depth_pct - 40.0).abs() < 2.0, "{e:?}");
 }
+
+/// Offsets of every record in an MCAP file (after the 8-byte magic: opcode
+/// u8, length u64 LE, body).
+fn record_offsets(b: &[u8]) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut at = 8;
+    while at + 9 <= b.len() {
+        out.push(at);
+        let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+        at = match at.checked_add(9 + len) {
+            Some(n) => n,
+            None => break,
+        };
+    }
+    out
+}
+
+#[test]
+fn cut_and_corrupted_recordings_never_panic_the_analyzer() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = ramp_run(
+        dir.path(),
+        "good",
+        &[("speed.end_hz", "55"), ("daq.block_size", "100")],
+    );
+    let bytes = std::fs::read(&good).unwrap();
+    let mut cuts: Vec<usize> = record_offsets(&bytes);
+    cuts.extend(cuts.clone().iter().map(|c| c + 5));
+    // Deterministic "random" offsets (an LCG: no dependency, same every run).
+    let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+    for _ in 0..40 {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        cuts.push((x >> 33) as usize % bytes.len());
+    }
+    let p = dir.path().join("cut.mcap");
+    let (mut refused, mut analysed) = (0, 0);
+    for &c in &cuts {
+        std::fs::write(&p, &bytes[..c.min(bytes.len())]).unwrap();
+        for allow in [false, true] {
+            let o = Options {
+                allow_incomplete: allow,
+                ..Options::default()
+            };
+            let r = std::panic::catch_unwind(|| diagnose::diagnose(&p, &o).map(|(d, _)| d));
+            match r {
+                Err(_) => {
+                    panic!("diagnose panicked on a file cut at byte {c} (allow_incomplete {allow})")
+                }
+                Ok(Err(e)) => {
+                    refused += 1;
+                    assert!(!e.to_string().is_empty());
+                }
+                Ok(Ok(d)) => {
+                    analysed += 1;
+                    assert!(
+                        allow,
+                        "a file cut at {c} was analysed without --allow-incomplete"
+                    );
+                    assert!(
+                        d.notes.iter().any(|n| n.contains("incomplete")),
+                        "cut at {c}: {:?}",
+                        d.notes
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        refused > 0 && analysed > 0,
+        "refused {refused}, analysed {analysed}"
+    );
+    // Flipped bytes inside the chunks: an error or a result, never a panic.
+    for k in 0..30 {
+        let mut b = bytes.clone();
+        let at = 200 + (k * 7919) % (b.len() - 400);
+        b[at] ^= 0xff;
+        std::fs::write(&p, &b).unwrap();
+        let r =
+            std::panic::catch_unwind(|| diagnose::diagnose(&p, &Options::default()).map(|_| ()));
+        assert!(r.is_ok(), "diagnose panicked on a byte flipped at {at}");
+    }
+}
