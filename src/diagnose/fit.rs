@@ -255,26 +255,32 @@ fn levenberg_marquardt(
     let mut lambda = 1e-3;
     let mut jtj_last = None;
     for _ in 0..MAX_ITERATIONS {
-        // Steps small against the features (a 0.35 Hz resonance moves by
-        // ~0.05 Hz per pp of depth) but far above the rounding.
-        let hd = if d + 0.01 > space.max_depth_pct {
-            -0.01
-        } else {
-            0.01
+        // Central differences: depth and location are ~0.999 correlated
+        // along the fit's valley, so the Jacobian's small singular
+        // direction needs the O(h^2) error of central differences (forward
+        // differences made Gauss-Newton crawl along the valley). Steps are
+        // small against the features (a 0.35 Hz resonance moves by ~0.05 Hz
+        // per pp of depth) and far above the rounding. At a bound of the
+        // crack space the difference is one-sided.
+        let (d_lo, d_hi) = ((d - 0.01).max(0.5), (d + 0.01).min(space.max_depth_pct));
+        let (l_lo, l_hi) = ((l - 0.02).max(0.0), (l + 0.02).min(space.max_location_mm));
+        let mut at = |dd: f64, ll: f64| -> Option<Vec<f64>> {
+            if dd == d && ll == l {
+                Some(r.clone())
+            } else {
+                obj.residuals(dd, ll).map(|x| x.0)
+            }
         };
-        let hl = if l + 0.02 > space.max_location_mm {
-            -0.02
-        } else {
-            0.02
-        };
-        let (Some((rd, _)), Some((rl, _))) = (obj.residuals(d + hd, l), obj.residuals(d, l + hl))
+        let (Some(rd1), Some(rd0), Some(rl1), Some(rl0)) =
+            (at(d_hi, l), at(d_lo, l), at(d, l_hi), at(d, l_lo))
         else {
             break;
         };
+        let (hd2, hl2) = (d_hi - d_lo, l_hi - l_lo);
         let mut jtj = Matrix2::zeros();
         let mut jtr = Vector2::zeros();
         for k in 0..r.len() {
-            let j = Vector2::new((rd[k] - r[k]) / hd, (rl[k] - r[k]) / hl);
+            let j = Vector2::new((rd1[k] - rd0[k]) / hd2, (rl1[k] - rl0[k]) / hl2);
             jtj += j * j.transpose();
             jtr += j * r[k];
         }

@@ -27,9 +27,9 @@ use crate::dynamics::stepper::{Stepper, steady_initial_state};
 use crate::rig::Rig;
 
 /// Model samples per revolution in the transient simulation.
-pub const MODEL_SAMPLES_PER_REV: f64 = 32.0;
+pub const MODEL_SAMPLES_PER_REV: f64 = 16.0;
 /// Model samples between transition-matrix knots.
-const MODEL_KNOT_SAMPLES: u64 = 128;
+const MODEL_KNOT_SAMPLES: u64 = 64;
 
 /// The crack hypotheses the analyzer searches: one model on one rig.
 #[derive(Debug, Clone)]
