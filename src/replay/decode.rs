@@ -10,6 +10,7 @@
 //! (`first_sample: 500`, exact below 2^53). Timestamps are RFC 3339 strings.
 //! Channels whose messages are already JSON pass through as they are.
 
+use prost::Message as _;
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, SerializeOptions};
 
 use super::Channel;
@@ -99,12 +100,30 @@ fn codec(c: &Channel) -> Result<Codec> {
             c.schema_encoding
         )));
     }
-    let pool = DescriptorPool::decode(c.schema_data.as_slice()).map_err(|e| {
+    let not_valid = |e: String| {
         refuse(format!(
             "its schema {} is not a valid FileDescriptorSet ({e})",
             c.schema_name
         ))
-    })?;
+    };
+    let set = prost_types::FileDescriptorSet::decode(c.schema_data.as_slice())
+        .map_err(|e| not_valid(e.to_string()))?;
+    // prost-reflect 0.16 panics (an index out of bounds while it builds the
+    // error) on a file whose `syntax` is neither proto2 nor proto3, so such
+    // a schema is refused here first (found by fuzzing replay_encode).
+    if let Some(f) = set
+        .file
+        .iter()
+        .find(|f| !matches!(f.syntax.as_deref(), None | Some("proto2" | "proto3")))
+    {
+        return Err(not_valid(format!(
+            "its file {:?} declares syntax {:?}: proto2 and proto3 are supported",
+            f.name(),
+            f.syntax()
+        )));
+    }
+    let pool =
+        DescriptorPool::from_file_descriptor_set(set).map_err(|e| not_valid(e.to_string()))?;
     let desc = pool.get_message_by_name(&c.schema_name).ok_or_else(|| {
         refuse(format!(
             "its schema's FileDescriptorSet does not define the message {}",
@@ -119,7 +138,6 @@ mod tests {
     use super::*;
     use crate::record::proto::{self, ProbeBlock, TruthCrack};
     use crate::record::{FILE_DESCRIPTOR_SET, RecordMessage, SCHEMA_PROBES, SCHEMA_TRUTH_CRACK};
-    use prost::Message as _;
 
     fn channel(topic: &str, schema: &str) -> Channel {
         Channel {
@@ -223,6 +241,19 @@ mod tests {
             .to_string();
         assert!(err.contains("message encoding \"cdr\""), "{err}");
         assert!(err.contains("--exclude-topics \"/x\""), "{err}");
+    }
+
+    #[test]
+    fn a_schema_of_unknown_syntax_is_refused_not_a_panic() {
+        let mut set = prost_types::FileDescriptorSet::decode(FILE_DESCRIPTOR_SET).unwrap();
+        set.file[0].syntax = Some("proto5".into());
+        let mut ch = channel("/rig/probes", SCHEMA_PROBES);
+        ch.schema_data = set.encode_to_vec();
+        let err = JsonDecoder::new(std::slice::from_ref(&ch))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("declares syntax \"proto5\""), "{err}");
+        assert!(err.contains("topic /rig/probes"), "{err}");
     }
 
     #[test]

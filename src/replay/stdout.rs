@@ -145,6 +145,17 @@ impl<W: Write> Sink for CsvSink<W> {
                 b.sample_rate_hz
             )));
         }
+        // The last sample's index must exist: a first_sample near 2^64
+        // would otherwise wrap (or, with overflow checks, panic) below.
+        if b.first_sample
+            .checked_add(n.saturating_sub(1) as u64)
+            .is_none()
+        {
+            return Err(bad(format!(
+                "first_sample = {} with {n} samples runs past the largest sample index, 2^64 - 1",
+                b.first_sample
+            )));
+        }
         if !self.header_written {
             out.extend_from_slice(CSV_HEADER.as_bytes());
             out.push(b'\n');
@@ -274,6 +285,25 @@ mod tests {
         assert_eq!(lines[1], "0.0005,-10.25,-9.75,-10");
         assert_eq!(lines[2], "0.001,-10.5,-9.5,-10.125");
         assert_eq!(lines.len(), 5, "one header");
+    }
+
+    #[test]
+    fn csv_refuses_sample_indices_past_u64() {
+        let (ch, mut m) = probes();
+        let mut b = ProbeBlock::decode(m.data.as_slice()).unwrap();
+        b.first_sample = u64::MAX;
+        m.data = b.encode_to_vec();
+        let mut s = CsvSink::new(Vec::new(), false);
+        let mut out = Vec::new();
+        let err = s.encode(0, &ch, &m, &mut out).unwrap_err().to_string();
+        assert!(err.contains("/rig/probes message 0"), "{err}");
+        assert!(err.contains("first_sample = 18446744073709551615"), "{err}");
+        // One sample at the last index is fine.
+        b.probe_a.truncate(1);
+        b.probe_b.truncate(1);
+        b.probe_c.truncate(1);
+        m.data = b.encode_to_vec();
+        assert!(s.encode(0, &ch, &m, &mut out).is_ok());
     }
 
     #[test]

@@ -1124,11 +1124,19 @@ impl DaqTable {
 
 /// The nearest rate to `sample_rate / ratio` that is a whole number of Hz
 /// and divides `sample_rate` evenly, as a suggestion in an error message.
+///
+/// A rate of at least 1 Hz means at most `sample_rate` samples per truth
+/// message, so the search runs outwards from the requested ratio over
+/// 1..=sample_rate only (at most 1e6 after validation). It once ran up to
+/// the ratio itself, which a tiny `truth_rate_hz` (3e-7 Hz) made billions
+/// of steps long: the error message hung the tool.
 fn even_divisor(sample_rate: f64, ratio: f64) -> Option<f64> {
-    let base = ratio.round().max(1.0) as u64;
-    (0..base.max(16))
-        .flat_map(|d| [base + d, base.saturating_sub(d)])
-        .filter(|&k| k >= 1)
+    let max_k = sample_rate.floor().min(1e6) as u64;
+    let base = (ratio.round().max(1.0) as u64).min(max_k);
+    (0..=max_k)
+        .flat_map(|d| [base.checked_add(d), base.checked_sub(d)])
+        .flatten()
+        .filter(|k| (1..=max_k).contains(k))
         .map(|k| sample_rate / k as f64)
         .find(|r| r.fract() == 0.0 && sample_rate / r == (sample_rate / r).round())
 }
@@ -1593,6 +1601,18 @@ tilt_rad_rms = 1e-5
             Scenario::from_toml(none, "f", &[]).unwrap().crack,
             Crack::none()
         );
+    }
+
+    #[test]
+    fn a_tiny_truth_rate_is_refused_with_a_suggestion() {
+        // 3e-7 Hz: 3.3e10 samples per truth message, which once made the
+        // search for a suggestion run for minutes (found while writing the
+        // scenario fuzz target).
+        let e = err(&["daq.truth_rate_hz=3e-7"]);
+        mentions(&e, &["daq.truth_rate_hz", "must divide", "e.g. 1 Hz"]);
+        assert_eq!(even_divisor(10_000.0, 3.3e10), Some(1.0));
+        assert_eq!(even_divisor(10_000.0, 3.0), Some(2500.0));
+        assert_eq!(even_divisor(0.5, 3.0), None);
     }
 
     #[test]
