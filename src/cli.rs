@@ -2,6 +2,12 @@
 //! range syntax, and output files that appear under their final name only
 //! when complete (written to a temporary name in the same directory, then
 //! renamed), so that an interrupted run never leaves a half-written file.
+//!
+//! A run killed outright (SIGKILL, a power cut) cannot remove its temporary
+//! file. The first time a process writes into a directory it therefore
+//! removes the temporary files there whose writer process no longer exists
+//! ([`claim_temp_sibling`]), so that repeated interruptions of a resumable
+//! sweep do not pile up partial recordings.
 
 use std::path::{Path, PathBuf};
 
@@ -59,8 +65,72 @@ pub fn temp_sibling(path: &Path) -> PathBuf {
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    let tmp = format!(".{name}.partial-{}{ext}", std::process::id());
+    let tmp = format!(".{name}{PARTIAL}{}{ext}", std::process::id());
     path.with_file_name(tmp)
+}
+
+/// The marker between a file's name and the writer's process id in
+/// [`temp_sibling`] names.
+const PARTIAL: &str = ".partial-";
+
+/// [`temp_sibling`] of `path`, after removing, once per directory and
+/// process, the temporary files in its directory that were left by
+/// processes that are gone. Writers call this instead of `temp_sibling`.
+pub fn claim_temp_sibling(path: &Path) -> PathBuf {
+    static CLEANED: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let first = {
+        let mut done = CLEANED.lock().unwrap_or_else(|e| e.into_inner());
+        let first = !done.contains(&dir);
+        if first {
+            done.push(dir.clone());
+        }
+        first
+    };
+    if first {
+        remove_stale_partials(&dir);
+    }
+    temp_sibling(path)
+}
+
+/// Removes `.NAME.partial-PID...` files in `dir` whose process PID is not
+/// running. Liveness is read from /proc; where there is no /proc nothing is
+/// removed. Best effort: a file that cannot be removed stays.
+fn remove_stale_partials(dir: &Path) {
+    let proc_root = Path::new("/proc/self");
+    if !proc_root.exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let own = std::process::id();
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(pid) = partial_pid(name) else {
+            continue;
+        };
+        let alive = pid == own || Path::new("/proc").join(pid.to_string()).exists();
+        if !alive && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// The writer's process id in a [`temp_sibling`] name, or None if `name`
+/// is not one.
+fn partial_pid(name: &str) -> Option<u32> {
+    let rest = name.strip_prefix('.')?;
+    let at = rest.rfind(PARTIAL)?;
+    let digits: String = rest[at + PARTIAL.len()..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
+    digits.parse().ok()
 }
 
 /// Fails with a clear error if the directory `path` would be written in
@@ -82,7 +152,7 @@ pub fn check_output_dir(path: &Path) -> Result<()> {
 /// it into place on success and removes it on failure.
 pub fn write_atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
     check_output_dir(path)?;
-    let tmp = temp_sibling(path);
+    let tmp = claim_temp_sibling(path);
     match write(&tmp) {
         Ok(v) => {
             std::fs::rename(&tmp, path).map_err(|e| {
@@ -160,5 +230,33 @@ mod tests {
         write_text(&path, "whole").unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "whole");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn stale_partials_of_dead_processes_are_removed_once() {
+        assert_eq!(partial_pid(".run.mcap.partial-1234.mcap"), Some(1234));
+        assert_eq!(partial_pid(".m.csv.partial-7"), Some(7));
+        assert_eq!(partial_pid("run.mcap"), None);
+        assert_eq!(partial_pid(".run.partial-x.mcap"), None);
+        if !Path::new("/proc/self").exists() {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        // A pid above the kernel's limit (2^22) is never running.
+        let dead = dir.path().join(".a.mcap.partial-4194305.mcap");
+        let alive = dir
+            .path()
+            .join(format!(".b.mcap.partial-{}.mcap", std::process::id()));
+        let other = dir.path().join("c.mcap");
+        for p in [&dead, &alive, &other] {
+            std::fs::write(p, "x").unwrap();
+        }
+        let tmp = claim_temp_sibling(&dir.path().join("d.mcap"));
+        assert_eq!(tmp, temp_sibling(&dir.path().join("d.mcap")));
+        assert!(!dead.exists() && alive.exists() && other.exists());
+        // Only the first claim in a directory looks.
+        std::fs::write(&dead, "x").unwrap();
+        claim_temp_sibling(&dir.path().join("e.mcap"));
+        assert!(dead.exists());
     }
 }

@@ -2,7 +2,10 @@
 //! ([`Info::text`]) or as JSON (`Info` is `Serialize`).
 //!
 //! A file that is still being written, or truncated, is described from its
-//! intact prefix and marked incomplete rather than refused.
+//! intact prefix and marked incomplete rather than refused. A damaged chunk
+//! (its CRC or its zstd data) is an error that names the chunk's offset, as
+//! in replay: info reads every chunk once, since a summary that is intact
+//! says nothing about the chunks it indexes.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -73,6 +76,11 @@ pub struct AttachmentSummary {
 /// Describes the recording at `path`.
 pub fn info(path: &Path) -> Result<Info> {
     let rec = Recording::open_prefix(path)?;
+    // Decompresses and CRC-checks every chunk (of the intact prefix, for an
+    // incomplete file, which is intact by construction).
+    for m in rec.messages() {
+        m?;
+    }
     let duration_s = rec.duration_s();
     let channels = rec
         .channels()
@@ -312,6 +320,25 @@ mod tests {
         assert!(info.messages > 0);
         assert_eq!(info.attachments.len(), 2);
         assert!(info.text().contains("INCOMPLETE"), "{}", info.text());
+    }
+
+    #[test]
+    fn info_of_a_file_with_a_damaged_chunk_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        testutil::write_sample(&path, 3000).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        // The first chunk record, by the framing after the 8-byte magic.
+        let mut pos = 8;
+        while bytes[pos] != mcap::records::op::CHUNK {
+            let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap());
+            pos += 9 + len as usize;
+        }
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        bytes[pos + 9 + len / 2] ^= 0x5a;
+        std::fs::write(&path, &bytes).unwrap();
+        let err = info(&path).unwrap_err().to_string();
+        assert!(err.contains(&format!("chunk at byte {pos}")), "{err}");
     }
 
     #[test]

@@ -71,10 +71,26 @@ impl WriteSummary {
 
 impl RecordWriter {
     /// Creates the file under a temporary sibling name
-    /// ([`crate::cli::temp_sibling`]) and registers all schemas and channels.
+    /// ([`crate::cli::claim_temp_sibling`]) and registers all schemas and
+    /// channels.
     pub fn create(path: &Path) -> Result<RecordWriter> {
         crate::cli::check_output_dir(path)?;
-        let tmp = crate::cli::temp_sibling(path);
+        // The finished file is renamed onto `path`: refuse at once what
+        // that rename would fail on (a directory) or should not replace (a
+        // device such as /dev/full, a FIFO), rather than after the run.
+        if let Ok(m) = std::fs::metadata(path)
+            && !m.is_file()
+        {
+            return Err(Error::io(
+                path,
+                std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    "exists and is not a regular file: a recording is written under a temporary \
+                     name and renamed into place, which would replace it; choose a file path",
+                ),
+            ));
+        }
+        let tmp = crate::cli::claim_temp_sibling(path);
         let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
         // From here on, Drop removes `tmp` on any error.
         let mut w = RecordWriter {
