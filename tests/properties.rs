@@ -122,7 +122,7 @@ fn crack_on(
 /// test independent of units while Cholesky is exact about definiteness up
 /// to round-off of the scaled matrix.
 fn positive_definite(c: &Matrix4<f64>) -> bool {
-    if (0..4).any(|i| !(c[(i, i)] > 0.0)) {
+    if (0..4).any(|i| c[(i, i)].is_nan() || c[(i, i)] <= 0.0) {
         return false;
     }
     let s = Matrix4::from_diagonal(&Vector4::from_fn(|i, _| 1.0 / c[(i, i)].sqrt()));
