@@ -656,8 +656,19 @@ fn unprivileged() -> Option<Command> {
     if !is_root() {
         return Some(Command::new(BIN));
     }
+    // The probe runs the binary itself: a checkout under a directory that
+    // only root may enter (a 0700 home) would make every later run fail for
+    // a reason that is not the one under test.
     let probe = Command::new("setpriv")
-        .args(["--reuid=65534", "--regid=65534", "--clear-groups", "true"])
+        .args([
+            "--reuid=65534",
+            "--regid=65534",
+            "--clear-groups",
+            BIN,
+            "--version",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
         .status();
     if !probe.is_ok_and(|s| s.success()) {
         return None;
@@ -687,7 +698,8 @@ fn an_unwritable_output_directory_is_a_clear_error() {
     use std::os::unix::fs::PermissionsExt;
     let Some(mut cmd) = unprivileged() else {
         println!(
-            "skipped: running as root without setpriv, so permission bits do not stop a write"
+            "skipped: running as root, and the binary cannot be run as nobody (no setpriv, or its \
+             directory is closed to other users), so permission bits would not stop a write"
         );
         return;
     };
