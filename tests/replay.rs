@@ -818,7 +818,14 @@ fn a_websocket_replay_without_clients_plays_on_schedule_and_ends() {
     // is generous (a loaded CI machine), the failure it catches is a replay
     // that never ends.
     let mut child = crackrig()
-        .args(["replay", FIXTURE, "--rate", "10", "--to", "ws://127.0.0.1:0"])
+        .args([
+            "replay",
+            FIXTURE,
+            "--rate",
+            "10",
+            "--to",
+            "ws://127.0.0.1:0",
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -835,7 +842,15 @@ fn a_websocket_replay_without_clients_plays_on_schedule_and_ends() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     let mut err = String::new();
-    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
     assert!(status.success(), "{err}");
-    assert!(err.contains("0 clients") || err.contains("no client"), "{err}");
+    assert!(
+        err.contains("0 clients") || err.contains("no client"),
+        "{err}"
+    );
 }
