@@ -218,7 +218,9 @@ fn name_of(p: &Path) -> String {
 
 fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     let opts = options(&a.opts)?;
-    if !(a.tol_depth_pp > 0.0) || !(a.tol_location_pct > 0.0 && a.tol_location_pct <= 100.0) {
+    let depth_ok = a.tol_depth_pp > 0.0 && a.tol_depth_pp.is_finite();
+    let location_ok = a.tol_location_pct > 0.0 && a.tol_location_pct <= 100.0;
+    if !(depth_ok && location_ok) {
         anyhow::bail!(
             "--tol-depth-pp = {} and --tol-location-pct = {} must be positive (location at most 100 % of the shaft)",
             a.tol_depth_pp,
