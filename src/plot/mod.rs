@@ -1,18 +1,31 @@
 //! Charts for the rotor model: Campbell diagrams, contour maps over the crack
-//! location/depth plane and generic x-y line charts. Each chart takes plain
+//! location/depth plane and generic x-y line charts; and for the vibration
+//! of a recording: Bode (amplitude and phase), polar, orbit, cascade and
+//! full-spectrum plots. Each chart takes plain
 //! data (vectors of numbers and labels, no model types) and writes one
 //! 1000x700 figure straight to the given path; the file extension chooses the
 //! backend (`.png` raster or `.svg` vector), and anything else is refused.
 
+pub mod bode;
 pub mod campbell;
+pub mod cascade;
 pub mod contour;
 pub mod lines;
+pub mod orbit;
+mod panel;
+pub mod polar;
+pub mod spectrum;
 mod style;
 
+pub use bode::{BodeChart, BodeSeries, bode_chart};
 pub use campbell::{Branch, CampbellChart, Whirl, campbell_chart};
+pub use cascade::{CascadeChart, cascade_chart};
 // `self::` because the external `contour` crate shares the module's name.
 pub use self::contour::{ContourChart, LabelFormat, Marker, MarkerKind, contour_chart};
 pub use lines::{LineChart, Series, SeriesStyle, line_chart};
+pub use orbit::{OrbitChart, orbit_chart};
+pub use polar::{PolarChart, polar_chart};
+pub use spectrum::{SpectrumChart, SpectrumMark, spectrum_chart};
 
 /// Why a chart could not be written.
 #[derive(Debug, thiserror::Error)]

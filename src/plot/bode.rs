@@ -1,0 +1,486 @@
+//! Bode plot: amplitude (top) and phase (bottom) against shaft speed in two
+//! panels sharing the speed axis, several orders on one chart (1X, 2X), a
+//! series optionally without phase (e.g. a backward whirl part), and
+//! labelled vertical reference lines (a resonance) through both panels.
+//! Series are drawn last first, so the first one in the legend lies on top.
+//! Phases are plotted modulo 360 degrees on 0..360; a line is broken where
+//! it wraps, and where the phase is NaN (too little amplitude to have one).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use super::PlotError;
+use super::SeriesStyle;
+use super::panel::{self, Map, Panel, Ticks};
+use super::style::{
+    self, Axis, Canvas, DrawResult, Figure, Format, GREY, Glyph, LegendEntry, NOTE_PX, Occupancy,
+    Rect, u,
+};
+
+/// One order's curve: (speed [Hz], amplitude, phase [deg]) per point.
+/// NaN amplitude breaks the line; NaN phase leaves the point out of the
+/// phase panel only.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BodeSeries {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+    pub style: SeriesStyle,
+    /// Palette index, so that related series can share a colour; `None`
+    /// draws a grey reference curve (a noise level).
+    pub colour: Option<usize>,
+    /// Line width in figure pixels (default [`style::LINE_W`]).
+    pub width: Option<f64>,
+}
+
+fn colour_of(s: &BodeSeries) -> RGBColor {
+    s.colour.map_or(GREY, style::series_colour)
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BodeChart {
+    pub title: String,
+    /// A line under the title (conventions, data source); may be empty.
+    pub note: String,
+    pub x_label: String,
+    pub amplitude_label: String,
+    pub phase_label: String,
+    pub series: Vec<BodeSeries>,
+    pub log_amplitude: bool,
+    /// Amplitudes below this are drawn at it (log axes reach no zero).
+    pub amplitude_floor: Option<f64>,
+    /// Vertical reference lines: speed and label.
+    pub vlines: Vec<(f64, String)>,
+}
+
+/// Draw `chart` to `path` (`.png` or `.svg`).
+pub fn bode_chart(path: &Path, chart: &BodeChart) -> Result<(), PlotError> {
+    let format = Format::from_path(path)?;
+    let figure = Prepared::new(chart)?;
+    style::render(path, format, &figure)
+}
+
+struct Prepared<'c> {
+    chart: &'c BodeChart,
+    x: Ticks,
+    amp: Ticks,
+    phase: Ticks,
+    /// Per series, unbroken runs in plotted units: amplitude and phase.
+    amp_runs: Vec<Vec<Vec<(f64, f64)>>>,
+    phase_runs: Vec<Vec<Vec<(f64, f64)>>>,
+}
+
+fn runs(points: impl Iterator<Item = Option<(f64, f64)>>, wrap: bool) -> Vec<Vec<(f64, f64)>> {
+    let mut out = vec![Vec::new()];
+    for p in points {
+        match p {
+            Some(p) => {
+                let cur = out.last_mut().expect("never empty");
+                if wrap
+                    && cur
+                        .last()
+                        .is_some_and(|q: &(f64, f64)| (p.1 - q.1).abs() > 180.0)
+                {
+                    out.push(vec![p]);
+                } else {
+                    cur.push(p);
+                }
+            }
+            None => {
+                if !out.last().expect("never empty").is_empty() {
+                    out.push(Vec::new());
+                }
+            }
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
+}
+
+impl<'c> Prepared<'c> {
+    fn new(chart: &'c BodeChart) -> Result<Self, PlotError> {
+        let log = chart.log_amplitude;
+        let floor = chart
+            .amplitude_floor
+            .filter(|f| f.is_finite() && (!log || *f > 0.0));
+        let ok = |a: f64| a.is_finite() && (!log || a > 0.0 || floor.is_some());
+        let shown = |a: f64| floor.map_or(a, |f| a.max(f));
+        let pts = || {
+            chart
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .filter(|p| p.0.is_finite() && ok(p.1))
+        };
+        let (Some((x_lo, x_hi)), Some((a_lo, a_hi))) = (
+            style::extent(pts().map(|p| p.0)),
+            style::extent(pts().map(|p| shown(p.1))),
+        ) else {
+            return Err(PlotError::Empty("no Bode series has a finite point".into()));
+        };
+        let xs = chart.vlines.iter().map(|v| v.0).filter(|v| v.is_finite());
+        let (x_lo, x_hi) = xs.fold((x_lo, x_hi), |(a, b), v| (a.min(v), b.max(v)));
+        let x = Ticks::of(&Axis::tight(x_lo, x_hi, 10));
+        let amp_axis = if log {
+            Axis::log(a_lo.max(f64::MIN_POSITIVE), a_hi)
+        } else {
+            Axis::padded(a_lo.min(0.0), a_hi, 6)
+        };
+        let amp = Ticks::of(&amp_axis);
+        let amp_runs = chart
+            .series
+            .iter()
+            .map(|s| {
+                runs(
+                    s.points.iter().map(|p| {
+                        let a = if ok(p.1) {
+                            amp.to_plot(shown(p.1))
+                        } else {
+                            None
+                        };
+                        Some((p.0, a?)).filter(|q| q.0.is_finite())
+                    }),
+                    false,
+                )
+            })
+            .collect();
+        let phase_runs = chart
+            .series
+            .iter()
+            .map(|s| {
+                runs(
+                    s.points.iter().filter(|p| !p.2.is_nan()).map(|p| {
+                        (p.0.is_finite() && p.2.is_finite() && ok(p.1))
+                            .then(|| (p.0, p.2.rem_euclid(360.0)))
+                    }),
+                    true,
+                )
+            })
+            .collect();
+        Ok(Prepared {
+            chart,
+            x,
+            amp,
+            phase: Ticks::degrees(0.0, 360.0),
+            amp_runs,
+            phase_runs,
+        })
+    }
+
+    fn entries(&self) -> Vec<LegendEntry> {
+        self.chart
+            .series
+            .iter()
+            .filter(|s| !s.label.is_empty())
+            .map(|s| {
+                let colour = colour_of(s);
+                let glyph = match s.style {
+                    SeriesStyle::Solid => Glyph::Line {
+                        colour,
+                        dashed: false,
+                    },
+                    SeriesStyle::Dashed => Glyph::Line {
+                        colour,
+                        dashed: true,
+                    },
+                    SeriesStyle::Points => Glyph::Marker {
+                        shape: style::Shape::Circle,
+                        colour,
+                        size: 3.0,
+                    },
+                    SeriesStyle::LinePoints => Glyph::LineMarker {
+                        colour,
+                        shape: style::Shape::Circle,
+                    },
+                };
+                LegendEntry {
+                    label: s.label.clone(),
+                    glyph,
+                }
+            })
+            .collect()
+    }
+
+    fn draw_series<DB: DrawingBackend>(
+        &self,
+        canvas: &Canvas<'_, DB>,
+        map: &Map,
+        runs: &[Vec<Vec<(f64, f64)>>],
+    ) -> DrawResult<DB> {
+        // Last series first, so that the first in the legend lies on top.
+        for (s, runs) in self.chart.series.iter().zip(runs).rev() {
+            let colour = colour_of(s);
+            let width = s.width.unwrap_or(style::LINE_W);
+            for run in runs {
+                let px: Vec<(f64, f64)> = run.iter().map(|p| map.px(*p)).collect();
+                let px = panel::thin(&px);
+                match s.style {
+                    SeriesStyle::Solid | SeriesStyle::LinePoints => {
+                        panel::polyline(canvas, &px, &map.area, colour, width, false)?
+                    }
+                    SeriesStyle::Dashed => {
+                        panel::polyline(canvas, &px, &map.area, colour, width, true)?
+                    }
+                    SeriesStyle::Points => {}
+                }
+                if matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints) || px.len() == 1
+                {
+                    let mut last: Option<(f64, f64)> = None;
+                    for &p in &px {
+                        let far = last.is_none_or(|q| (p.0 - q.0).hypot(p.1 - q.1) >= u(6.0));
+                        if far && map.area.contains(p) {
+                            canvas.marker(p, style::Shape::Circle, colour, 3.0)?;
+                            last = Some(p);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Figure for Prepared<'_> {
+    fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
+        let root = canvas.root;
+        let h = root.dim_in_pixel().1;
+        let entries = self.entries();
+        let (lw, lh) = canvas.legend_size(&entries);
+        let title_h = panel::title_height(canvas, &self.chart.title);
+        let note_h = if self.chart.note.is_empty() {
+            0.0
+        } else {
+            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        };
+        let head = title_h + note_h;
+        let y_area = panel::y_area(canvas, &self.amp).max(panel::y_area(canvas, &self.phase));
+        let split = head + 0.58 * (h as f64 - head);
+        let (top, bottom) = root.split_vertically(split.round() as i32);
+
+        // Legend inside the amplitude panel where it covers no data, else
+        // to the right of both panels.
+        let layout = |margin_right: f64| {
+            let upper = Panel {
+                x_desc: "",
+                y_desc: &self.chart.amplitude_label,
+                x: &self.x,
+                y: &self.amp,
+                x_labels: false,
+                y_area,
+                margin_top: head,
+                margin_right,
+                margin_bottom: 0.0,
+            };
+            let lower = Panel {
+                x_desc: &self.chart.x_label,
+                y_desc: &self.chart.phase_label,
+                x: &self.x,
+                y: &self.phase,
+                x_labels: true,
+                y_area,
+                margin_top: u(10.0),
+                margin_right,
+                margin_bottom: 0.0,
+            };
+            (upper, lower)
+        };
+        let (upper, _) = layout(0.0);
+        let probe = upper.build(&top)?;
+        let map = Map::of(&probe, &self.x, &self.amp);
+        drop(probe);
+        let mut occ = Occupancy::default();
+        for run in self.amp_runs.iter().flatten() {
+            let px: Vec<_> = run.iter().map(|p| map.px(*p)).collect();
+            occ.add_path(&panel::thin(&px), 1.0);
+        }
+        let cands = style::legend_candidates(&map.area, lw, lh);
+        let inside = match occ.best(&cands, &map.area, u(4.0)) {
+            Some((i, c)) if c < 0.5 => Some(cands[i]),
+            _ => None,
+        };
+        let margin_right = if inside.is_some() || entries.is_empty() {
+            0.0
+        } else {
+            lw + u(24.0)
+        };
+        let (upper, lower) = layout(margin_right);
+        let mut chart = upper.build(&top)?;
+        let amap = Map::of(&chart, &self.x, &self.amp);
+        upper.decorate(&mut chart, true)?;
+        drop(chart);
+        let mut chart = lower.build(&bottom)?;
+        let pmap = Map::of(&chart, &self.x, &self.phase);
+        lower.decorate(&mut chart, true)?;
+        drop(chart);
+
+        panel::title(canvas, &self.chart.title, &amap.area, 0.0)?;
+        if !self.chart.note.is_empty() {
+            // Centred over the plot area if it fits there, else over the figure.
+            let tw = canvas.text_size(&self.chart.note, NOTE_PX).0;
+            let cx = (amap.area.x0 + amap.area.x1) / 2.0;
+            let cx = if cx - tw / 2.0 >= u(8.0)
+                && cx + tw / 2.0 <= root.dim_in_pixel().0 as f64 - u(8.0)
+            {
+                cx
+            } else {
+                root.dim_in_pixel().0 as f64 / 2.0
+            };
+            canvas.text(
+                &self.chart.note,
+                (cx, title_h + u(2.0)),
+                canvas
+                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
+                    .color(&GREY),
+            )?;
+        }
+
+        // Reference lines through both panels, labelled in the top one.
+        let mut labels = Occupancy::default();
+        if let Some(r) = inside {
+            labels.add_box(r);
+        }
+        for (v, text) in &self.chart.vlines {
+            if !v.is_finite() || *v < self.x.lo || *v > self.x.hi {
+                continue;
+            }
+            for m in [&amap, &pmap] {
+                let a = m.px((*v, 0.0)).0;
+                canvas.dashed(
+                    &[(a, m.area.y0), (a, m.area.y1)],
+                    (8.0, 5.0),
+                    GREY.stroke_width(style::stroke(1.0)),
+                )?;
+            }
+            if text.is_empty() {
+                continue;
+            }
+            let (tw, th) = canvas.text_size(text, NOTE_PX);
+            let x = amap.px((*v, 0.0)).0;
+            let gap = u(5.0);
+            let area = amap.area.inflate(-u(3.0));
+            let mut cands = Vec::new();
+            for k in 0..8 {
+                let y = area.y0 + u(4.0) + k as f64 / 7.0 * (area.y1 - area.y0 - th - u(8.0));
+                cands.push(Rect::at(x + gap, y, tw, th));
+                cands.push(Rect::at(x - gap - tw, y, tw, th));
+            }
+            let pick = cands
+                .iter()
+                .filter(|r| r.within(&area))
+                .map(|r| (r, occ.cost(&r.inflate(u(2.0))) + labels.cost(r)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((r, _)) = pick {
+                labels.add_box(*r);
+                canvas.text(
+                    text,
+                    (r.x0, r.centre().1),
+                    canvas
+                        .text_style(NOTE_PX, HPos::Left, VPos::Center)
+                        .color(&GREY),
+                )?;
+            }
+        }
+
+        self.draw_series(canvas, &amap, &self.amp_runs)?;
+        self.draw_series(canvas, &pmap, &self.phase_runs)?;
+        if !entries.is_empty() {
+            let r = inside.unwrap_or(Rect::at(amap.area.x1 + u(14.0), amap.area.y0, lw, lh));
+            canvas.legend(&entries, &r)?;
+        }
+        canvas.frame(&amap.area)?;
+        canvas.frame(&pmap.area)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::style::testutil::{assert_figure, temp_dir};
+
+    /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
+    /// without phase.
+    pub(crate) fn chart() -> BodeChart {
+        let speeds: Vec<f64> = (0..=500).map(|k| 45.0 + 0.05 * k as f64).collect();
+        let res = |f: f64| {
+            let r = 2.0 * f / 108.0;
+            let h = nalgebra::Complex::new(1.0 - r * r, 0.01 * r).inv() * 1e-4;
+            (h.norm(), (-h.arg().to_degrees()).rem_euclid(360.0))
+        };
+        BodeChart {
+            title: "Bode plot: test.mcap".into(),
+            note: "forward whirl; phase lag behind the keyphasor".into(),
+            x_label: "shaft speed [Hz]".into(),
+            amplitude_label: "amplitude [rad]".into(),
+            phase_label: "phase lag [deg]".into(),
+            series: vec![
+                BodeSeries {
+                    label: "1X".into(),
+                    points: speeds
+                        .iter()
+                        .map(|&f| (f, 5e-5 * (f / 50.0).powi(2), 10.0 + f))
+                        .collect(),
+                    style: SeriesStyle::Solid,
+                    colour: Some(0),
+                    width: None,
+                },
+                BodeSeries {
+                    label: "2X".into(),
+                    points: speeds.iter().map(|&f| (f, res(f).0, res(f).1)).collect(),
+                    style: SeriesStyle::Solid,
+                    colour: Some(1),
+                    width: None,
+                },
+                BodeSeries {
+                    label: "2X backward".into(),
+                    points: speeds.iter().map(|&f| (f, 1e-8 * f, f64::NAN)).collect(),
+                    style: SeriesStyle::Solid,
+                    colour: Some(2),
+                    width: Some(1.0),
+                },
+                BodeSeries {
+                    label: "noise".into(),
+                    points: speeds.iter().map(|&f| (f, 1e-6, f64::NAN)).collect(),
+                    style: SeriesStyle::Dashed,
+                    colour: None,
+                    width: Some(1.0),
+                },
+            ],
+            log_amplitude: true,
+            amplitude_floor: Some(1e-7),
+            vlines: vec![(54.0, "2X peak 54.00 Hz".into())],
+        }
+    }
+
+    #[test]
+    fn renders_png_and_svg() {
+        let dir = temp_dir("bode");
+        for ext in ["png", "svg"] {
+            let path = dir.join(format!("bode.{ext}"));
+            bode_chart(&path, &chart()).unwrap();
+            assert_figure(&path);
+        }
+        let mut one = chart();
+        one.series.truncate(1);
+        one.series[0].points.truncate(1);
+        one.series[0].style = SeriesStyle::Points;
+        bode_chart(&dir.join("one.png"), &one).unwrap();
+    }
+
+    #[test]
+    fn phase_breaks_where_it_wraps() {
+        let pts = [
+            Some((0.0, 350.0)),
+            Some((1.0, 355.0)),
+            Some((2.0, 2.0)),
+            None,
+            Some((3.0, 5.0)),
+        ];
+        let r = runs(pts.into_iter(), true);
+        assert_eq!(r.iter().map(Vec::len).collect::<Vec<_>>(), vec![2, 1, 1]);
+        assert!(matches!(
+            bode_chart(Path::new("/tmp/x.png"), &BodeChart::default()),
+            Err(PlotError::Empty(_))
+        ));
+    }
+}

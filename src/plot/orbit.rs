@@ -1,0 +1,315 @@
+//! Orbit plot: the path of a point in a plane (the two tilts of the rotor)
+//! over a few revolutions, on axes of equal scale so that a circle looks
+//! round, with arrowheads for the direction of travel, an optional
+//! reference path drawn as a pale band beneath (the orbit the tracked
+//! orders alone would give) and the once-per-revolution keyphasor marks.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use super::PlotError;
+use super::panel::{self, Map, Panel, Ticks};
+use super::style::{
+    self, Axis, Canvas, DrawResult, Figure, Format, GREY, Glyph, LegendEntry, NOTE_PX, Rect, Shape,
+    u,
+};
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OrbitChart {
+    pub title: String,
+    /// A line under the title; may be empty.
+    pub note: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// The measured path; NaN points break it.
+    pub path: Vec<(f64, f64)>,
+    pub path_label: String,
+    /// A reference path drawn dashed under the measured one (may be empty).
+    pub reference: Vec<(f64, f64)>,
+    pub reference_label: String,
+    /// Keyphasor marks.
+    pub keyphasor: Vec<(f64, f64)>,
+    pub keyphasor_label: String,
+}
+
+/// Draw `chart` to `path` (`.png` or `.svg`).
+pub fn orbit_chart(path: &Path, chart: &OrbitChart) -> Result<(), PlotError> {
+    let format = Format::from_path(path)?;
+    let figure = Prepared::new(chart)?;
+    style::render(path, format, &figure)
+}
+
+struct Prepared<'c> {
+    chart: &'c OrbitChart,
+    /// Centre and half-span of the data, before the aspect is matched.
+    centre: (f64, f64),
+    half: f64,
+}
+
+const KEY_COLOUR: RGBColor = RGBColor(214, 39, 40);
+const REFERENCE: RGBColor = RGBColor(200, 200, 200);
+const REFERENCE_W: f64 = 7.0;
+
+impl<'c> Prepared<'c> {
+    fn new(chart: &'c OrbitChart) -> Result<Self, PlotError> {
+        let all = || {
+            chart
+                .path
+                .iter()
+                .chain(&chart.reference)
+                .chain(&chart.keyphasor)
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+        };
+        let (Some((x0, x1)), Some((y0, y1))) = (
+            style::extent(all().map(|p| p.0)),
+            style::extent(all().map(|p| p.1)),
+        ) else {
+            return Err(PlotError::Empty("the orbit has no finite point".into()));
+        };
+        let half = 0.5 * (x1 - x0).max(y1 - y0);
+        let half = if half > 0.0 { 1.1 * half } else { 1.0 };
+        Ok(Prepared {
+            chart,
+            centre: (0.5 * (x0 + x1), 0.5 * (y0 + y1)),
+            half,
+        })
+    }
+
+    /// Axes of equal scale for a plot area `w` x `h` canvas pixels.
+    fn axes(&self, w: f64, h: f64) -> (Ticks, Ticks) {
+        let m = w.min(h).max(1.0);
+        let (hx, hy) = (self.half * w / m, self.half * h / m);
+        let target = |span: f64| ((8.0 * span / (2.0 * hx.max(hy))).round() as usize).max(4);
+        let x = Axis::exact(self.centre.0 - hx, self.centre.0 + hx, target(hx));
+        let y = Axis::exact(self.centre.1 - hy, self.centre.1 + hy, target(hy));
+        (Ticks::of(&x), Ticks::of(&y))
+    }
+
+    fn entries(&self) -> Vec<LegendEntry> {
+        let mut e = vec![LegendEntry {
+            label: self.chart.path_label.clone(),
+            glyph: Glyph::Line {
+                colour: style::series_colour(0),
+                dashed: false,
+            },
+        }];
+        if !self.chart.reference.is_empty() {
+            e.push(LegendEntry {
+                label: self.chart.reference_label.clone(),
+                glyph: Glyph::Patch(REFERENCE),
+            });
+        }
+        if !self.chart.keyphasor.is_empty() {
+            e.push(LegendEntry {
+                label: self.chart.keyphasor_label.clone(),
+                glyph: Glyph::Marker {
+                    shape: Shape::Circle,
+                    colour: KEY_COLOUR,
+                    size: 5.0,
+                },
+            });
+        }
+        e
+    }
+}
+
+fn arrowhead<DB: DrawingBackend>(
+    canvas: &Canvas<'_, DB>,
+    at: (f64, f64),
+    dir: (f64, f64),
+    colour: RGBColor,
+) -> DrawResult<DB> {
+    let n = dir.0.hypot(dir.1);
+    if n == 0.0 {
+        return Ok(());
+    }
+    let (dx, dy) = (dir.0 / n, dir.1 / n);
+    let (l, wdt) = (u(14.0), u(6.0));
+    let tip = (at.0 + 0.5 * l * dx, at.1 + 0.5 * l * dy);
+    let base = (at.0 - 0.5 * l * dx, at.1 - 0.5 * l * dy);
+    let pts = vec![
+        (tip.0.round() as i32, tip.1.round() as i32),
+        (
+            (base.0 - wdt * dy).round() as i32,
+            (base.1 + wdt * dx).round() as i32,
+        ),
+        (
+            (base.0 + wdt * dy).round() as i32,
+            (base.1 - wdt * dx).round() as i32,
+        ),
+    ];
+    canvas.root.draw(&Polygon::new(pts, colour.filled()))
+}
+
+impl Figure for Prepared<'_> {
+    fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
+        let entries = self.entries();
+        let (lw, lh) = canvas.legend_size(&entries);
+        let title_h = panel::title_height(canvas, &self.chart.title);
+        let note_h = if self.chart.note.is_empty() {
+            0.0
+        } else {
+            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        };
+        // The legend goes beside the square-ish plot area.
+        let margin_right = lw + u(30.0);
+        // Two passes: the tick labels set the plot area, which sets the axes.
+        let (mut x, mut y) = self.axes(1.0, 1.0);
+        for _ in 0..3 {
+            let p = Panel {
+                x_desc: &self.chart.x_label,
+                y_desc: &self.chart.y_label,
+                x: &x,
+                y: &y,
+                x_labels: true,
+                y_area: panel::y_area(canvas, &y),
+                margin_top: title_h + note_h,
+                margin_right,
+                margin_bottom: 0.0,
+            };
+            let chart = p.build(canvas.root)?;
+            let map = Map::of(&chart, &x, &y);
+            drop(chart);
+            (x, y) = self.axes(map.area.x1 - map.area.x0, map.area.y1 - map.area.y0);
+        }
+        let p = Panel {
+            x_desc: &self.chart.x_label,
+            y_desc: &self.chart.y_label,
+            x: &x,
+            y: &y,
+            x_labels: true,
+            y_area: panel::y_area(canvas, &y),
+            margin_top: title_h + note_h,
+            margin_right,
+            margin_bottom: 0.0,
+        };
+        let mut chart = p.build(canvas.root)?;
+        let map = Map::of(&chart, &x, &y);
+        p.decorate(&mut chart, true)?;
+        drop(chart);
+        panel::title(canvas, &self.chart.title, &map.area, 0.0)?;
+        if !self.chart.note.is_empty() {
+            let cx = (map.area.x0 + map.area.x1) / 2.0;
+            canvas.text(
+                &self.chart.note,
+                (cx, title_h + u(2.0)),
+                canvas
+                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
+                    .color(&GREY),
+            )?;
+        }
+        // Cross-hairs through the origin when it is in view.
+        let origin = map.px((0.0, 0.0));
+        if map.area.contains(origin) {
+            let st = GREY.mix(0.6).stroke_width(style::stroke(1.0));
+            canvas.path(&[(map.area.x0, origin.1), (map.area.x1, origin.1)], st)?;
+            canvas.path(&[(origin.0, map.area.y0), (origin.0, map.area.y1)], st)?;
+        }
+        let to_px =
+            |pts: &[(f64, f64)]| -> Vec<(f64, f64)> { pts.iter().map(|p| map.px(*p)).collect() };
+        // The reference as a wide pale band under the measured path: where
+        // the two agree the path runs along the middle of the band.
+        if !self.chart.reference.is_empty() {
+            let px = to_px(&self.chart.reference);
+            for run in px.split(|p| !p.0.is_finite() || !p.1.is_finite()) {
+                panel::polyline(canvas, run, &map.area, REFERENCE, REFERENCE_W, false)?;
+            }
+        }
+        let colour = style::series_colour(0);
+        let px = to_px(&self.chart.path);
+        for run in px.split(|p| !p.0.is_finite() || !p.1.is_finite()) {
+            if run.len() < 2 {
+                continue;
+            }
+            panel::polyline(canvas, run, &map.area, colour, style::LINE_W, false)?;
+        }
+        // Arrowheads at the extremes of the first quarter of the path (a few
+        // revolutions hold their orbit several times over).
+        let head: Vec<(f64, f64)> = px[..px.len().div_ceil(4).max(2).min(px.len())]
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
+        if head.len() >= 4 {
+            let pick = |key: &dyn Fn(&(f64, f64)) -> f64| {
+                (1..head.len() - 2).max_by(|&a, &b| key(&head[a]).total_cmp(&key(&head[b])))
+            };
+            let picks = [
+                pick(&|p| p.0),
+                pick(&|p| -p.0),
+                pick(&|p| p.1),
+                pick(&|p| -p.1),
+            ];
+            for i in picks.into_iter().flatten() {
+                let (a, b) = (head[i - 1], head[i + 1]);
+                if map.area.contains(head[i]) {
+                    arrowhead(canvas, head[i], (b.0 - a.0, b.1 - a.1), colour)?;
+                }
+            }
+        }
+        for &k in &self.chart.keyphasor {
+            let p = map.px(k);
+            if map.area.contains(p) {
+                canvas.root.draw(&Circle::new(
+                    (p.0 as i32, p.1 as i32),
+                    style::ui(6.5),
+                    WHITE.filled(),
+                ))?;
+                canvas.marker(p, Shape::Circle, KEY_COLOUR, 5.0)?;
+            }
+        }
+        let r = Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh);
+        canvas.legend(&entries, &r)?;
+        canvas.frame(&map.area)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::style::testutil::{assert_figure, temp_dir};
+
+    #[test]
+    fn renders_png_and_svg() {
+        // A forward 2X circle with a little 1X, four revolutions.
+        let n = 4 * 200;
+        let th = |k: usize| std::f64::consts::TAU * k as f64 / 200.0;
+        let path: Vec<(f64, f64)> = (0..=n)
+            .map(|k| {
+                let t = th(k);
+                (
+                    3000.0 * (2.0 * t).cos() + 80.0 * t.cos(),
+                    3000.0 * (2.0 * t).sin() + 80.0 * t.sin(),
+                )
+            })
+            .collect();
+        let chart = OrbitChart {
+            title: "Orbit at 54.00 Hz: test.mcap".into(),
+            note: "static sag removed".into(),
+            x_label: "tilt γξ [µrad]".into(),
+            y_label: "tilt γη [µrad]".into(),
+            keyphasor: (0..=4).map(|r| path[r * 200]).collect(),
+            reference: path.iter().map(|p| (0.98 * p.0, 0.98 * p.1)).collect(),
+            reference_label: "1X + 2X".into(),
+            path,
+            path_label: "measured".into(),
+            keyphasor_label: "keyphasor".into(),
+        };
+        let dir = temp_dir("orbit");
+        for ext in ["png", "svg"] {
+            let path = dir.join(format!("orbit.{ext}"));
+            orbit_chart(&path, &chart).unwrap();
+            assert_figure(&path);
+        }
+        let p = Prepared::new(&chart).unwrap();
+        let (x, y) = p.axes(1200.0, 1000.0);
+        let (sx, sy) = (1200.0 / (x.hi - x.lo), 1000.0 / (y.hi - y.lo));
+        assert!((sx / sy - 1.0).abs() < 1e-9, "{sx} {sy}");
+        assert!(matches!(
+            orbit_chart(&dir.join("e.png"), &OrbitChart::default()),
+            Err(PlotError::Empty(_))
+        ));
+    }
+}
