@@ -8,6 +8,7 @@
 pub mod bode;
 pub mod calibration;
 pub mod signals;
+pub mod spectrum;
 pub mod speed;
 
 use std::path::Path;
