@@ -357,7 +357,7 @@ pub fn detect(bode: &Bode, floor: &NoiseFloor, false_alarm_rate: f64) -> Detecti
 
 /// T with `P(max of m Gamma(2, 1) > T) = p`.
 pub fn detection_threshold(p: f64, m: usize) -> f64 {
-    let p_bin = -(-p).ln_1p() / m as f64; // 1 - (1 - p)^(1/m), to first order exact for small p
+    let p_bin = -((-p).ln_1p() / m as f64).exp_m1(); // 1 - (1 - p)^(1/m), without cancellation
     let p_bin = p_bin.clamp(1e-300, 0.999);
     let f = |t: f64| (1.0 + t).ln() - t - p_bin.ln();
     find_root(f, 0.0, 800.0, 1e-12).unwrap_or(800.0)
