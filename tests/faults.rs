@@ -209,14 +209,18 @@ fn check_truncated(original: &[u8], cut: usize, dir: &Path) {
     std::fs::write(&path, &original[..cut]).unwrap();
     let where_ = format!("truncated at byte {cut}");
 
-    // info describes an incomplete file from its intact prefix (status 0,
-    // marked INCOMPLETE with the offset) and refuses one that is not MCAP
-    // yet (shorter than the magic).
+    // info describes an incomplete file from its intact prefix (marked
+    // INCOMPLETE with the offset) but exits 2 saying so, and refuses one
+    // that is not MCAP yet (shorter than the magic).
     let info = crackrig(&["info", s(&path)]);
     if cut < 8 {
         assert!(info.failed("info").contains(&where_), "{}", info.stderr);
     } else {
-        info.succeeded(&format!("info on a file cut at {cut}"));
+        let msg = info.failed(&format!("info on a file cut at {cut}"));
+        assert!(
+            msg.contains(&where_) && msg.contains("intact prefix"),
+            "cut at {cut}: {msg}"
+        );
         let text = info.stdout_text();
         assert!(
             text.contains("Status:            INCOMPLETE: ") && text.contains(&where_),
@@ -408,8 +412,10 @@ fn empty_and_non_mcap_files_are_refused_by_both_tools() {
         let replay = crackrig(&["replay", s(&path), "--max-rate", "-q"]);
         for (tool, run) in [("info", &info), ("replay", &replay)] {
             if tool == "info" && name == "magic-only.mcap" {
-                // The magic alone is a recording with nothing in it yet.
-                run.succeeded(name);
+                // The magic alone is a recording with nothing in it yet:
+                // described, and refused as incomplete.
+                let msg = run.failed(name);
+                assert!(msg.contains(needle), "{msg}");
                 assert!(run.stdout_text().contains(needle), "{}", run.stdout_text());
                 continue;
             }

@@ -399,6 +399,15 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
     } else {
         print!("{}", i.text());
     }
+    // The description of an incomplete file is useful (it may still be
+    // being written), but a script must not take it for a complete one.
+    if !i.complete {
+        anyhow::bail!(
+            "{} is incomplete ({}): the description above is of its intact prefix",
+            i.path,
+            i.problem.as_deref().unwrap_or("cut short")
+        );
+    }
     Ok(())
 }
 
