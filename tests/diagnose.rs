@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crackrig::crack::{C45Convention, Crack, CrackModel};
-use crackrig::diagnose::{self, Method, Options};
+use crackrig::diagnose::{self, Method, Options, WarningKind};
 use crackrig::scenario::Scenario;
 use crackrig::simulate::{self, simulate};
 use crackrig::{Rig, Rotor};
+use rayon::prelude::*;
 
 const CRACKRIG: &str = env!("CARGO_BIN_EXE_crackrig");
 const CRACKDIAG: &str = env!("CARGO_BIN_EXE_crackdiag");
@@ -532,9 +533,11 @@ fn clipped_samples_are_left_out_and_counted() {
     let (d, _) = diagnose::diagnose(&f, &Options::default()).unwrap();
     assert!(d.signals.clipped_samples > 100, "{:?}", d.signals);
     assert!(
-        d.notes.iter().any(|n| n.contains("linear range")),
+        d.warnings
+            .iter()
+            .any(|w| w.kind == WarningKind::Clipping && w.message.contains("linear range")),
         "{:?}",
-        d.notes
+        d.warnings
     );
     assert!(d.detected);
     let e = d.estimate.unwrap();
@@ -622,5 +625,203 @@ fn cut_and_corrupted_recordings_never_panic_the_analyzer() {
         let r =
             std::panic::catch_unwind(|| diagnose::diagnose(&p, &Options::default()).map(|_| ()));
         assert!(r.is_ok(), "diagnose panicked on a byte flipped at {at}");
+    }
+}
+
+/// A run of the bundled run-up scenario with `sets` applied.
+fn runup_with(dir: &Path, name: &str, sets: &[(&str, String)]) -> PathBuf {
+    let o: Vec<(String, String)> = sets
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let s = Scenario::from_file(Path::new("scenarios/gfc-40pct-6mm-runup.toml"), &o).unwrap();
+    let out = dir.join(format!("{name}.mcap"));
+    simulate(&s, &out, &quiet()).unwrap();
+    out
+}
+
+#[test]
+fn a_noise_free_uncracked_run_up_is_never_cracked() {
+    // The run a new user met: 58.5 -> 62.5 Hz at 0.02 Hz/s, 5 kHz, an
+    // imbalance, no noise and no ADC. Its 2X (about 6e-10 rad) is the f32
+    // volts' rounding and the order tracker's straight angle on a ramp,
+    // both locked to the shaft angle; it was called a crack (statistic
+    // 55.7 against 17.1). Also with the 16-bit ADC, whose rounding is just
+    // as coherent without noise, and with no imbalance (then the f64
+    // arithmetic's 1e-20 rad was the only "noise").
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [("1e-5", "0"), ("1e-5", "16"), ("0", "0")];
+    cases
+        .par_iter()
+        .enumerate()
+        .for_each(|(k, (imbalance, bits))| {
+            let f = runup_with(
+                dir.path(),
+                &format!("clean-{k}"),
+                &[
+                    ("crack.model", "none".into()),
+                    ("speed.start_hz", "58.5".into()),
+                    ("speed.end_hz", "62.5".into()),
+                    ("speed.rate_hz_per_s", "0.02".into()),
+                    ("daq.sample_rate_hz", "5000".into()),
+                    ("imbalance.mass_eccentricity_kg_m", imbalance.to_string()),
+                    ("imbalance.phase_deg", "30".into()),
+                    ("noise.tilt_rad_rms", "0".into()),
+                    ("noise.adc_bits", bits.to_string()),
+                ],
+            );
+            let (d, _) = diagnose::diagnose(&f, &Options::default()).unwrap();
+            assert!(
+                !d.detected && d.estimate.is_none(),
+                "imbalance {imbalance}, ADC bits {bits}: {:?}",
+                d.detection
+            );
+        });
+}
+
+#[test]
+fn warnings_name_a_peak_off_the_record_and_a_model_that_does_not_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    // The 40 % / 6.35 mm crack peaks at 53.99 Hz; a run-up that stops at
+    // 53.9 Hz has its largest 2X at its last revolution.
+    let cut = ramp_run(
+        dir.path(),
+        "cut",
+        &[
+            ("crack.location_mm", "6.35"),
+            ("speed.start_hz", "50"),
+            ("speed.end_hz", "53.9"),
+        ],
+    );
+    let (d, _) = diagnose::diagnose(&cut, &Options::default()).unwrap();
+    assert!(d.detected);
+    assert!(
+        d.warnings.iter().any(|w| w.kind == WarningKind::PeakAtEdge),
+        "{:?}",
+        d.warnings
+    );
+    // A gaping crack fitted as a notch: the curve's shape cannot be matched
+    // at 1e-5 rad of noise, and the fit must say so instead of stating a
+    // small uncertainty silently.
+    let full = ramp_run(
+        dir.path(),
+        "full",
+        &[
+            ("crack.location_mm", "6.35"),
+            ("noise.tilt_rad_rms", "1e-5"),
+        ],
+    );
+    let (d, _) = diagnose::diagnose(&full, &opts(Method::Fit, CrackModel::Notch)).unwrap();
+    let f = d.fit.as_ref().unwrap();
+    assert!(f.chi2_reduced > 10.0, "{}", f.chi2_reduced);
+    let w = d
+        .warnings
+        .iter()
+        .find(|w| w.kind == WarningKind::PoorFit)
+        .unwrap_or_else(|| panic!("{:?}", d.warnings));
+    assert!(w.message.contains("inflated"), "{}", w.message);
+    // The same run fitted with the right model warns of nothing.
+    let (d, _) = diagnose::diagnose(&full, &Options::default()).unwrap();
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    // And the JSON carries the list, kind and message.
+    let out = Command::new(CRACKDIAG)
+        .args(["diagnose", "--json", "--assume", "notch"])
+        .arg(&full)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        v["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w["kind"] == "poor_fit" && w["message"].is_string()),
+        "{}",
+        v["warnings"]
+    );
+}
+
+#[test]
+fn the_stated_95_percent_region_covers_the_truth() {
+    // Five cracks away from the bundled ones, single run-ups at 0.05 Hz/s
+    // and 5 kHz from 2.5 Hz below to 1.5 Hz above each 2X resonance, five
+    // seeds per noise level (one noise-free run per crack). The truth must
+    // lie inside the fit's 95 % region, the ellipse of `depth_std_pp`,
+    // `location_std_mm` and `correlation`, in at least 85 % of the runs at
+    // every noise level. And the region must not be bought by blowing it up:
+    // the mean squared Mahalanobis distance of the truth must stay near its
+    // expectation of 2 (chi2 with 2 degrees of freedom), here within [0.7, 4].
+    let cracks = [
+        (25.0, 15.0),
+        (33.0, 40.0),
+        (45.0, 10.0),
+        (18.0, 60.0),
+        (30.0, 25.0),
+    ];
+    let rig = Rig::paper();
+    let mut cases = Vec::new();
+    for (c, &(depth, loc)) in cracks.iter().enumerate() {
+        let crack = Crack::new(CrackModel::Gfc, depth, loc, C45Convention::Full, &rig).unwrap();
+        let f = Rotor::new(&rig, &crack)
+            .unwrap()
+            .peak_2x()
+            .unwrap()
+            .speed_hz;
+        for (n, noise) in [0.0, 5e-5, 1e-4, 3e-4].into_iter().enumerate() {
+            let seeds = if noise == 0.0 { 1 } else { 5 };
+            for seed in 1..=seeds {
+                cases.push((c, depth, loc, f, n, noise, seed));
+            }
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let results: Vec<(usize, f64)> = cases
+        .par_iter()
+        .map(|&(c, depth, loc, f, n, noise, seed)| {
+            let file = runup_with(
+                dir.path(),
+                &format!("c{c}-n{n}-s{seed}"),
+                &[
+                    ("crack.depth_pct", depth.to_string()),
+                    ("crack.location_mm", loc.to_string()),
+                    ("speed.start_hz", format!("{:.2}", f - 2.5)),
+                    ("speed.end_hz", format!("{:.2}", f + 1.5)),
+                    ("speed.rate_hz_per_s", "0.05".into()),
+                    ("daq.sample_rate_hz", "5000".into()),
+                    ("noise.tilt_rad_rms", noise.to_string()),
+                    ("seed", seed.to_string()),
+                ],
+            );
+            let (d, _) = diagnose::diagnose(&file, &Options::default()).unwrap();
+            std::fs::remove_file(&file).unwrap();
+            let fit = d
+                .fit
+                .as_ref()
+                .unwrap_or_else(|| panic!("no fit: {:?}", d.notes));
+            let (dd, dl) = (fit.depth_pct - depth, fit.location_mm - loc);
+            let (z1, z2, r) = (
+                dd / fit.depth_std_pp,
+                dl / fit.location_std_mm,
+                fit.correlation,
+            );
+            (n, (z1 * z1 - 2.0 * r * z1 * z2 + z2 * z2) / (1.0 - r * r))
+        })
+        .collect();
+    for n in 0..4 {
+        let m2: Vec<f64> = results.iter().filter(|r| r.0 == n).map(|r| r.1).collect();
+        let inside = m2
+            .iter()
+            .filter(|&&x| x < diagnose::fit::CHI2_2DOF_95)
+            .count();
+        let mean = m2.iter().sum::<f64>() / m2.len() as f64;
+        assert!(
+            inside as f64 >= 0.85 * m2.len() as f64,
+            "noise level {n}: {inside} of {} inside the 95 % region: {m2:?}",
+            m2.len()
+        );
+        assert!(
+            (0.7..4.0).contains(&mean),
+            "noise level {n}: mean m2 {mean}: {m2:?}"
+        );
     }
 }

@@ -14,9 +14,20 @@
 //! norm (summed over both components and scaled by N) is `24 s^2` times a
 //! Gamma(2, 1) variable under noise; the median over the run, divided by
 //! `24 x 1.678` (the Gamma(2, 1) median), is robust to the few revolutions
-//! where a resonance makes the signal curve. Below the ADC's quantisation
-//! RMS the estimate is not trusted: a periodic signal's quantisation error
-//! repeats every revolution, so it shows as 2X without showing as scatter.
+//! where a resonance makes the signal curve. Below the recording's own
+//! resolution (the ADC's quantisation, or the f32 rounding of the volts
+//! where there is no ADC) the estimate is not trusted: a periodic signal's
+//! rounding error repeats with the shaft angle, so it shows as 2X without
+//! showing as scatter.
+//!
+//! Coherent floor. That locked rounding error does not average out over
+//! revolutions, so each phasor's variance has a second part that does not
+//! shrink with the revolutions averaged: `4 c^2 / N`, one revolution's
+//! worth of the resolution `c`. Noise well above the resolution dithers the
+//! rounding into white noise (already in the scatter), so `c^2` falls off as
+//! `r^4 / (r^2 + e^2)` with `r` the resolution and `e^2` the scatter's excess
+//! over it. Without this a noise-free uncracked run-up was called cracked on
+//! a 6e-10 rad 2X.
 //!
 //! Detection. Phasors are averaged over bins (a dwell plateau, or 8
 //! revolutions of a ramp). With no 2X, each bin's `(|X_xi|^2 + |X_eta|^2) /
@@ -52,6 +63,11 @@ pub struct NoiseFloor {
     /// The part the scatter showed, before the quantisation floor [rad RMS].
     pub scatter_rad_rms: f64,
     pub quantisation_rad_rms: f64,
+    /// The recording's resolution (ADC or f32 volts) [rad RMS per sample].
+    pub resolution_rad_rms: f64,
+    /// The part of the resolution that repeats with the shaft angle and so
+    /// does not average out over revolutions [rad RMS per sample].
+    pub coherent_rad_rms: f64,
     pub sample_rate_hz: f64,
 }
 
@@ -75,10 +91,19 @@ impl NoiseFloor {
             .get(q.len() / 2)
             .map_or(0.0, |m| (m / (24.0 * GAMMA2_MEDIAN)).sqrt());
         let quant = cal.quantisation_tilt_rms();
+        let res = cal.resolution_tilt_rms();
+        let excess = (scatter * scatter - res * res).max(0.0);
+        let coherent = if res > 0.0 {
+            (res.powi(4) / (res * res + excess)).sqrt()
+        } else {
+            0.0
+        };
         NoiseFloor {
-            tilt_rad_rms: scatter.max(quant),
+            tilt_rad_rms: scatter.max(res),
             scatter_rad_rms: scatter,
             quantisation_rad_rms: quant,
+            resolution_rad_rms: res,
+            coherent_rad_rms: coherent,
             sample_rate_hz: fs,
         }
     }
@@ -87,7 +112,9 @@ impl NoiseFloor {
     /// `revolutions` revolutions at `speed_hz` [rad^2].
     pub fn phasor_variance(&self, speed_hz: f64, revolutions: usize) -> f64 {
         let n = self.sample_rate_hz / speed_hz;
-        4.0 * self.tilt_rad_rms.powi(2) / (n * revolutions.max(1) as f64)
+        4.0 * (self.tilt_rad_rms.powi(2) / revolutions.max(1) as f64
+            + self.coherent_rad_rms.powi(2))
+            / n
     }
 }
 
@@ -205,6 +232,15 @@ pub struct PeakReading {
     pub points_used: usize,
     /// Median speed spacing of the points [Hz]: the fit resolves the peak to a fraction of it.
     pub spacing_hz: f64,
+    /// The half-power band: the speeds of the contiguous points around the
+    /// peak above half its power [Hz], and the revolutions they average.
+    pub band_lo_hz: f64,
+    pub band_hi_hz: f64,
+    pub band_points: usize,
+    pub band_revolutions: usize,
+    /// The band reaches the first or the last point: the peak may lie
+    /// outside the recorded speeds, and then it is only a bound.
+    pub at_edge: bool,
 }
 
 /// The 2X peak: the forward amplitude is smoothed over 5 points (a ramp's
@@ -238,15 +274,6 @@ pub fn peak(points: &[BodePoint]) -> Option<PeakReading> {
         .collect();
     spacing.sort_by(f64::total_cmp);
     let spacing_hz = spacing.get(spacing.len() / 2).copied().unwrap_or(0.0);
-    let raw = PeakReading {
-        speed_hz: points[imax].speed_hz,
-        forward_2x_rad: top.sqrt(),
-        points_used: 0,
-        spacing_hz,
-    };
-    if top <= 0.0 {
-        return Some(raw);
-    }
     let mut lo = imax;
     while lo > 0 && smooth[lo - 1] >= 0.5 * top {
         lo -= 1;
@@ -254,6 +281,21 @@ pub fn peak(points: &[BodePoint]) -> Option<PeakReading> {
     let mut hi = imax + 1;
     while hi < smooth.len() && smooth[hi] >= 0.5 * top {
         hi += 1;
+    }
+    let (band_a, band_b) = (points[lo].speed_hz, points[hi - 1].speed_hz);
+    let raw = PeakReading {
+        speed_hz: points[imax].speed_hz,
+        forward_2x_rad: top.sqrt(),
+        points_used: 0,
+        spacing_hz,
+        band_lo_hz: band_a.min(band_b),
+        band_hi_hz: band_a.max(band_b),
+        band_points: hi - lo,
+        band_revolutions: points[lo..hi].iter().map(|p| p.revolutions).sum(),
+        at_edge: top > 0.0 && (lo == 0 || hi == points.len()),
+    };
+    if top <= 0.0 {
+        return Some(raw);
     }
     if hi - lo < 3 {
         lo = imax.saturating_sub(1);
@@ -295,7 +337,7 @@ pub fn peak(points: &[BodePoint]) -> Option<PeakReading> {
         speed_hz: f0 + u,
         forward_2x_rad: 1.0 / y.sqrt(),
         points_used: hi - lo,
-        spacing_hz,
+        ..raw
     })
 }
 

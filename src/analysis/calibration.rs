@@ -153,6 +153,21 @@ impl Calibration {
         })
     }
 
+    /// RMS tilt error of one sample from the recording's own resolution
+    /// [rad]: the larger of the ADC's quantisation and the rounding of the
+    /// volts to the f32 the file stores them in (one unit in the last place
+    /// at the static gap's voltage, whose magnitude the signal never leaves
+    /// by more than a few per cent). Without noise both repeat with the
+    /// shaft angle instead of averaging out, so this is the floor under any
+    /// detection, not only under the noise estimate.
+    pub fn resolution_tilt_rms(&self) -> f64 {
+        let v = self.probes.voltage(self.probes.gap).abs() as f32;
+        let ulp = f64::from(f32::from_bits(v.to_bits() + 1) - v);
+        let f32_gap_rms = ulp / self.probes.sensitivity / 12f64.sqrt();
+        let f32_rms = f32_gap_rms * self.probes.tilt_noise_per_gap_noise();
+        self.quantisation_tilt_rms().max(f32_rms)
+    }
+
     /// RMS tilt error of one sample from ADC quantisation alone [rad]: the
     /// floor under any noise estimate, since with little noise the
     /// quantisation error of a periodic signal repeats every revolution and

@@ -64,6 +64,23 @@ pub struct SpeedProfile {
     /// a plateau [Hz/s] (0 for a constant speed or a pure dwell).
     pub rate_hz_per_s: f64,
     pub plateaus: Vec<Plateau>,
+    /// For a ramp, the share of the speed change (summed magnitudes between
+    /// consecutive revolutions) that goes against the ramp's direction: 0
+    /// for a monotone ramp, near 0.5 for a profile that goes up and down.
+    pub reversal_share: f64,
+}
+
+/// Share of speed change against a ramp's direction above which the
+/// profile is none of the kinds the analyzer knows (a run-up followed by a
+/// coast-down, a hunting speed).
+pub const MAX_REVERSAL_SHARE: f64 = 0.05;
+
+impl SpeedProfile {
+    /// Whether the profile fits none of the kinds: a "ramp" whose speed
+    /// also runs the other way.
+    pub fn unclassified(&self) -> bool {
+        self.kind.is_ramp() && self.reversal_share > MAX_REVERSAL_SHARE
+    }
 }
 
 /// Classifies the profile of `revs` (in time order).
@@ -92,8 +109,22 @@ pub fn classify(revs: &[RevolutionSummary]) -> SpeedProfile {
     } else {
         ProfileKind::CoastDown
     };
+    let up = kind == ProfileKind::RunUp;
+    let (mut against, mut total) = (0.0, 0.0);
+    for w in revs.windows(2) {
+        let df = w[1].speed_hz - w[0].speed_hz;
+        total += df.abs();
+        if (df < 0.0) == up && df != 0.0 {
+            against += df.abs();
+        }
+    }
     SpeedProfile {
         kind,
+        reversal_share: if kind.is_ramp() && total > 0.0 {
+            against / total
+        } else {
+            0.0
+        },
         min_hz: if revs.is_empty() { f64::NAN } else { min_hz },
         max_hz: if revs.is_empty() { f64::NAN } else { max_hz },
         rate_hz_per_s: if kind.is_ramp() { rate } else { 0.0 },
@@ -176,5 +207,21 @@ mod tests {
         assert_eq!(p.plateaus.len(), 5);
         assert!((p.plateaus[2].speed_hz - 50.1).abs() < 1e-12);
         assert_eq!(classify(&revs(&[53.0; 200])).kind, ProfileKind::Constant);
+        assert!(!classify(&revs(&up)).unclassified());
+    }
+
+    #[test]
+    fn a_run_up_then_coast_down_is_unclassified() {
+        let mut speeds: Vec<f64> = (0..500).map(|k| 50.0 + 0.005 * k as f64).collect();
+        speeds.extend((0..400).map(|k| 52.5 - 0.005 * k as f64));
+        let p = classify(&revs(&speeds));
+        assert_eq!(p.kind, ProfileKind::RunUp);
+        // 2.0 Hz down of 4.5 Hz of change in all.
+        assert!(
+            (p.reversal_share - 2.0 / 4.5).abs() < 0.01,
+            "{}",
+            p.reversal_share
+        );
+        assert!(p.unclassified());
     }
 }

@@ -1,7 +1,13 @@
 //! Per-revolution order tracking, as a monitoring system computes it live:
 //! between two keyphasor pulses, the speed and the 1X and 2X phasors of the
-//! reconstructed tilts, with the shaft angle taken linear in time across
-//! the revolution (`theta = 2 pi (t - t0) / (t1 - t0)`).
+//! reconstructed tilts. The shaft angle across the revolution is the
+//! quadratic in time through the revolution's two pulses and the one before
+//! them, which is exact for a constant angular acceleration, so the first
+//! revolution after a start or a missed pulse gives no summary. A straight
+//! angle (`theta = 2 pi (t - t0) / (t1 - t0)`) on a ramp is off
+//! by up to `alpha T^2 / 8` within the revolution, which moves a part of
+//! that order's amplitude into its neighbours: with a large 1X, enough 2X
+//! to be called a crack on a noise-free uncracked run-up.
 //!
 //! The phasors come from a DFT over the samples of the revolution that is
 //! corrected for the revolution not holding a whole number of samples. A
@@ -61,6 +67,8 @@ pub struct RevolutionTracker {
     samples: Vec<(f64, [f64; 2])>,
     /// The pulse that started the current revolution.
     start: Option<(u64, f64)>,
+    /// The pulse before it, if its index was one less.
+    previous: Option<f64>,
 }
 
 impl RevolutionTracker {
@@ -74,6 +82,7 @@ impl RevolutionTracker {
         RevolutionTracker {
             samples: Vec::with_capacity(samples_per_revolution + 2),
             start: None,
+            previous: None,
         }
     }
 
@@ -95,13 +104,21 @@ impl RevolutionTracker {
     /// revolution holds fewer than 5 samples (1X and 2X need 5 unknowns).
     pub fn pulse(&mut self, revolution: u64, t_pulse: f64) -> Option<RevolutionSummary> {
         let split = self.samples.partition_point(|(t, _)| *t < t_pulse);
-        let summary = match self.start {
-            Some((r0, t0)) if revolution == r0 + 1 && t_pulse > t0 => {
-                summarise(&self.samples[..split], r0, t0, t_pulse)
+        let consecutive =
+            matches!(self.start, Some((r0, t0)) if revolution == r0 + 1 && t_pulse > t0);
+        let summary = match (self.start, self.previous) {
+            (Some((r0, t0)), Some(tp)) if consecutive => {
+                let angle = Angle::through(tp, t0, t_pulse);
+                summarise(&self.samples[..split], r0, t0, t_pulse, angle)
             }
             _ => None,
         };
         self.samples.drain(..split);
+        self.previous = if consecutive {
+            self.start.map(|s| s.1)
+        } else {
+            None
+        };
         self.start = Some((revolution, t_pulse));
         summary
     }
@@ -189,11 +206,37 @@ fn solve_spd(g: &[[f64; NB]; NB], b: &[[f64; 2]; NB], m: usize) -> Option<[[f64;
     Some(x)
 }
 
+/// The shaft angle across one revolution, `theta = a u + b u^2` with
+/// `u = t - t0`.
+#[derive(Debug, Clone, Copy)]
+struct Angle {
+    a: f64,
+    b: f64,
+}
+
+impl Angle {
+    /// Through `(t_prev, -2 pi)`, `(t0, 0)` and `(t1, 2 pi)`.
+    fn through(t_prev: f64, t0: f64, t1: f64) -> Angle {
+        let (tp, t1) = (t0 - t_prev, t1 - t0);
+        let b = TAU * (tp - t1) / (tp * t1 * (tp + t1));
+        Angle {
+            a: (TAU - b * t1 * t1) / t1,
+            b,
+        }
+    }
+
+    #[inline]
+    fn at(self, u: f64) -> f64 {
+        u * (self.a + self.b * u)
+    }
+}
+
 fn summarise(
     samples: &[(f64, [f64; 2])],
     revolution: u64,
     t0: f64,
     t1: f64,
+    angle: Angle,
 ) -> Option<RevolutionSummary> {
     let n = samples.len();
     let orders = FITTED_ORDERS.min(n.saturating_sub(1) / 2);
@@ -201,12 +244,11 @@ fn summarise(
         return None;
     }
     let m = 2 * orders + 1;
-    let scale = TAU / (t1 - t0);
     let mut cs = [0.0; NB];
     let mut ss = [0.0; NB];
     let mut b = [[0.0; 2]; NB];
     for &(t, tilt) in samples {
-        let (c, s) = harmonics(scale * (t - t0));
+        let (c, s) = harmonics(angle.at(t - t0));
         for h in 0..NB {
             cs[h] += c[h];
             ss[h] += s[h];
@@ -345,7 +387,8 @@ mod tests {
         ] {
             let theta = |t: f64| TAU * f * t;
             let revs = track(&sig, theta, fs, offset, 1.0, false);
-            assert!(revs.len() as f64 >= f - 2.0, "{} revolutions", revs.len());
+            // One second: f pulses, the first two of which start no summary.
+            assert!(revs.len() as f64 >= f - 3.0, "{} revolutions", revs.len());
             for r in &revs {
                 assert!((r.speed_hz - f).abs() < 1e-9 * f, "{}", r.speed_hz);
                 assert!((r.end_s - r.start_s - 1.0 / f).abs() < 1e-12);
@@ -422,8 +465,8 @@ mod tests {
 
     #[test]
     fn follows_a_run_up() {
-        // 1 Hz/s from 40 Hz: the angle is not linear within a revolution by
-        // about pi a T^2 / 4, which bounds the phase error.
+        // 1 Hz/s from 40 Hz: the angle is quadratic within a revolution,
+        // which the tracker follows from the second revolution on.
         let (f0, rate) = (40.0, 1.0);
         let theta = |t: f64| TAU * (f0 * t + 0.5 * rate * t * t);
         let x2 = harm(2e-5, 1e-5, 1e-5, -2e-5);
@@ -439,7 +482,34 @@ mod tests {
                 "{}",
                 r.speed_hz
             );
-            assert_close(&r.x2, &x2, 2e-3);
+            assert_close(&r.x2, &x2, 1e-7);
+        }
+    }
+
+    #[test]
+    fn a_ramp_does_not_move_1x_into_2x() {
+        // 1 Hz/s from 40 Hz with a large 1X and no 2X. A straight angle
+        // within the revolution is off by up to 2 pi a T^2 / 8 = 4.9e-4 rad,
+        // which put about 1e-4 of the 1X into 2X; the quadratic through the
+        // previous pulse is exact for a constant acceleration.
+        let (f0, rate) = (40.0, 1.0);
+        let theta = |t: f64| TAU * (f0 * t + 0.5 * rate * t * t);
+        let x1 = harm(1e-3, 0.0, 0.0, -1e-3);
+        let sig = Signal {
+            mean: [1e-4, 0.0],
+            orders: vec![(1, x1)],
+        };
+        let revs = track(&sig, theta, 10e3, 0.0, 3.0, false);
+        for r in &revs {
+            assert!(
+                r.x2.xi.norm().max(r.x2.eta.norm()) < 1e-11,
+                "revolution {}: {:?}",
+                r.revolution,
+                r.x2
+            );
+            // What is left is the keyphasor's pulse time, interpolated
+            // linearly in angle between samples: about 1e-8.
+            assert_close(&r.x1, &x1, 1e-7);
         }
     }
 

@@ -21,7 +21,10 @@
 //! Another basin within the 95 % level (`delta chi2 < 5.99`) makes the
 //! result ambiguous.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use nalgebra::{Complex, Matrix2, Vector2};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::dynamics::harmonic::Harmonic;
@@ -67,20 +70,20 @@ pub struct Alternative {
 struct Objective<'a> {
     space: &'a CrackSpace,
     data: &'a FitData,
-    evaluations: usize,
+    evaluations: AtomicUsize,
 }
 
 impl Objective<'_> {
     /// Unit-variance real residuals (4 per point) and the fitted phase,
     /// or `None` outside the model's range.
-    fn residuals(&mut self, d: f64, l: f64) -> Option<(Vec<f64>, f64)> {
+    fn residuals(&self, d: f64, l: f64) -> Option<(Vec<f64>, f64)> {
         let rotor = self.space.rotor(d, l)?;
-        self.evaluations += 1;
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
         let m = model_curve(&rotor, self.data);
         Some(residuals(&self.data.points, &m))
     }
 
-    fn chi2(&mut self, d: f64, l: f64) -> f64 {
+    fn chi2(&self, d: f64, l: f64) -> f64 {
         self.residuals(d, l)
             .map_or(f64::INFINITY, |(r, _)| r.iter().map(|x| x * x).sum())
     }
@@ -116,10 +119,10 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
         return None;
     }
     // Grid on the seed data.
-    let mut coarse = Objective {
+    let coarse = Objective {
         space,
         data: seed,
-        evaluations: 0,
+        evaluations: AtomicUsize::new(0),
     };
     let depths: Vec<f64> = (0..GRID_DEPTHS)
         .map(|i| 1.0 + (space.max_depth_pct - 1.0) * i as f64 / (GRID_DEPTHS - 1) as f64)
@@ -127,11 +130,11 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
     let locs: Vec<f64> = (0..GRID_LOCATIONS)
         .map(|j| space.max_location_mm * j as f64 / (GRID_LOCATIONS - 1) as f64)
         .collect();
-    let grid: Vec<f64> = depths
+    let cells: Vec<(f64, f64)> = depths
         .iter()
         .flat_map(|&d| locs.iter().map(move |&l| (d, l)))
-        .map(|(d, l)| coarse.chi2(d, l))
         .collect();
+    let grid: Vec<f64> = cells.par_iter().map(|&(d, l)| coarse.chi2(d, l)).collect();
     let at = |i: usize, j: usize| grid[i * GRID_LOCATIONS + j];
     let mut minima: Vec<(f64, usize, usize)> = Vec::new();
     for i in 0..GRID_DEPTHS {
@@ -169,8 +172,8 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
     let mut starts: Vec<(f64, f64, f64)> = minima
         .iter()
         .map(|&(_, i, j)| {
-            let (d, l, c, _) = levenberg_marquardt(&mut coarse, depths[i], locs[j]);
-            (c, d, l)
+            let m = levenberg_marquardt(&coarse, depths[i], locs[j]);
+            (m.chi2, m.depth_pct, m.location_mm)
         })
         .collect();
     starts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -182,37 +185,42 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
         starts.retain(|s| s.0 <= 2.0 * best + 50.0);
     }
     starts.truncate(2);
-    let mut full = Objective {
+    let full = Objective {
         space,
         data,
-        evaluations: coarse.evaluations,
+        evaluations: AtomicUsize::new(coarse.evaluations.load(Ordering::Relaxed)),
     };
-    let mut refined: Vec<(f64, f64, f64, Option<Matrix2<f64>>)> = starts
+    let mut refined: Vec<Minimum> = starts
         .iter()
-        .map(|&(_, d, l)| {
-            let (d, l, c, jtj) = levenberg_marquardt(&mut full, d, l);
-            (c, d, l, jtj)
-        })
+        .map(|&(_, d, l)| levenberg_marquardt(&full, d, l))
         .collect();
-    refined.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (chi2, d, l, jtj) = refined.first().copied()?;
+    refined.sort_by(|a, b| a.chi2.total_cmp(&b.chi2));
+    let best = refined.first()?.clone();
+    let (chi2, d, l) = (best.chi2, best.depth_pct, best.location_mm);
     let (r, phase_deg) = full.residuals(d, l)?;
     let dof = r.len().saturating_sub(3).max(1);
     let chi2_reduced = chi2 / dof as f64;
     let inflate = chi2_reduced.max(1.0);
-    let cov = jtj
-        .and_then(|m| m.try_inverse())
-        .map(|c| c * inflate)
+    let numerical = best
+        .jacobian
+        .as_deref()
+        .and_then(|j| numerical_error(j, &r, data, &full, d, l))
+        .unwrap_or_else(Vector2::zeros);
+    let cov = best
+        .jacobian
+        .as_deref()
+        .and_then(|j| covariance(j, &r, inflate))
+        .map(|c| c + numerical * numerical.transpose())
         .unwrap_or_else(|| Matrix2::from_diagonal_element(f64::INFINITY));
     let (sd, sl) = (cov[(0, 0)].max(0.0).sqrt(), cov[(1, 1)].max(0.0).sqrt());
     let alternatives: Vec<Alternative> = refined
         .iter()
         .skip(1)
-        .filter(|a| (a.1 - d).abs() > 0.5 || (a.2 - l).abs() > 1.0)
+        .filter(|a| (a.depth_pct - d).abs() > 0.5 || (a.location_mm - l).abs() > 1.0)
         .map(|a| Alternative {
-            depth_pct: a.1,
-            location_mm: a.2,
-            delta_chi2: a.0 - chi2,
+            depth_pct: a.depth_pct,
+            location_mm: a.location_mm,
+            delta_chi2: a.chi2 - chi2,
         })
         .collect();
     let ambiguous = alternatives
@@ -234,26 +242,37 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
         phase_deg,
         alternatives,
         ambiguous,
-        evaluations: full.evaluations,
+        evaluations: full.evaluations.load(Ordering::Relaxed),
         region: ellipse(d, l, &cov, CHI2_2DOF_95),
     })
 }
 
-/// Levenberg-Marquardt from (d, l) with forward-difference Jacobians;
-/// returns the minimum, its chi2 and `J^T J` there.
-fn levenberg_marquardt(
-    obj: &mut Objective,
-    d0: f64,
-    l0: f64,
-) -> (f64, f64, f64, Option<Matrix2<f64>>) {
+/// A local minimum of chi2 and the Jacobian of the residuals there.
+#[derive(Debug, Clone)]
+struct Minimum {
+    depth_pct: f64,
+    location_mm: f64,
+    chi2: f64,
+    /// d residual / d (depth, location), one row per residual.
+    jacobian: Option<Vec<[f64; 2]>>,
+}
+
+/// Levenberg-Marquardt from (d, l) with central-difference Jacobians,
+/// whose four model evaluations run in parallel.
+fn levenberg_marquardt(obj: &Objective, d0: f64, l0: f64) -> Minimum {
     let space = obj.space;
     let (mut d, mut l) = space.clamp(d0, l0);
     let Some((mut r, _)) = obj.residuals(d, l) else {
-        return (d, l, f64::INFINITY, None);
+        return Minimum {
+            depth_pct: d,
+            location_mm: l,
+            chi2: f64::INFINITY,
+            jacobian: None,
+        };
     };
     let mut chi2: f64 = r.iter().map(|x| x * x).sum();
     let mut lambda = 1e-3;
-    let mut jtj_last = None;
+    let mut jacobian = None;
     for _ in 0..MAX_ITERATIONS {
         // Central differences: depth and location are ~0.999 correlated
         // along the fit's valley, so the Jacobian's small singular
@@ -264,27 +283,32 @@ fn levenberg_marquardt(
         // crack space the difference is one-sided.
         let (d_lo, d_hi) = ((d - 0.01).max(0.5), (d + 0.01).min(space.max_depth_pct));
         let (l_lo, l_hi) = ((l - 0.02).max(0.0), (l + 0.02).min(space.max_location_mm));
-        let mut at = |dd: f64, ll: f64| -> Option<Vec<f64>> {
+        let at = |dd: f64, ll: f64| -> Option<Vec<f64>> {
             if dd == d && ll == l {
                 Some(r.clone())
             } else {
                 obj.residuals(dd, ll).map(|x| x.0)
             }
         };
-        let (Some(rd1), Some(rd0), Some(rl1), Some(rl0)) =
-            (at(d_hi, l), at(d_lo, l), at(d, l_hi), at(d, l_lo))
-        else {
+        let ((rd1, rd0), (rl1, rl0)) = rayon::join(
+            || rayon::join(|| at(d_hi, l), || at(d_lo, l)),
+            || rayon::join(|| at(d, l_hi), || at(d, l_lo)),
+        );
+        let (Some(rd1), Some(rd0), Some(rl1), Some(rl0)) = (rd1, rd0, rl1, rl0) else {
             break;
         };
         let (hd2, hl2) = (d_hi - d_lo, l_hi - l_lo);
+        let rows: Vec<[f64; 2]> = (0..r.len())
+            .map(|k| [(rd1[k] - rd0[k]) / hd2, (rl1[k] - rl0[k]) / hl2])
+            .collect();
         let mut jtj = Matrix2::zeros();
         let mut jtr = Vector2::zeros();
-        for k in 0..r.len() {
-            let j = Vector2::new((rd1[k] - rd0[k]) / hd2, (rl1[k] - rl0[k]) / hl2);
+        for (row, &rk) in rows.iter().zip(&r) {
+            let j = Vector2::new(row[0], row[1]);
             jtj += j * j.transpose();
-            jtr += j * r[k];
+            jtr += j * rk;
         }
-        jtj_last = Some(jtj);
+        jacobian = Some(rows);
         let mut improved = false;
         for _ in 0..8 {
             let a = jtj + Matrix2::from_diagonal(&jtj.diagonal()) * lambda;
@@ -297,10 +321,15 @@ fn levenberg_marquardt(
                 Some((nr, _)) => {
                     let nc: f64 = nr.iter().map(|x| x * x).sum();
                     if nc < chi2 {
-                        // Converged when the step is far below the
-                        // resolution anyone needs (1e-3 pp, 1e-3 mm) or
-                        // chi2 no longer moves (relative 1e-7).
-                        let small = (nd - d).abs() < 1e-3 && (nl - l).abs() < 1e-3;
+                        // Converged when the step moves chi2 by far less
+                        // than one standard deviation does (1e-4 of it, in
+                        // the metric of J^T J), or chi2 no longer moves
+                        // (relative 1e-7). A fixed step size (1e-3 pp) was
+                        // coarser than the noise-free spread, and the
+                        // stopping point then missed the minimum by more
+                        // than the stated uncertainty.
+                        let dx = Vector2::new(nd - d, nl - l);
+                        let small = (dx.transpose() * jtj * dx)[(0, 0)] < 1e-4;
                         d = nd;
                         l = nl;
                         r = nr;
@@ -319,7 +348,100 @@ fn levenberg_marquardt(
             break;
         }
     }
-    (d, l, chi2, jtj_last)
+    Minimum {
+        depth_pct: d,
+        location_mm: l,
+        chi2,
+        jacobian,
+    }
+}
+
+/// The covariance of (depth, location): the larger (in every direction) of
+/// the noise model's `(J^T J)^-1`, inflated by the reduced chi2, and the
+/// block "sandwich" estimate `H^-1 (sum_b g_b g_b^T) H^-1`, `g_b = J_b^T
+/// r_b` over blocks of consecutive points.
+///
+/// Why both. Inflating by the reduced chi2 is right when the residuals are
+/// independent. What is left of the analyzer's own error (the f32 volts and
+/// ADC rounding locked to the shaft angle, the order tracker's straight
+/// angle within a revolution on a ramp, the transient model's knots) is not:
+/// it is smooth along the curve, so it adds up over neighbouring points
+/// instead of averaging out, and it moves the estimate across the thin
+/// (correlation 0.999) valley by many times the noise-only spread while
+/// barely raising chi2. Sums over blocks of about `sqrt(n)` points see that
+/// correlation; with independent residuals they estimate the same matrix as
+/// the first form. `B / (B - 3)` corrects for the three fitted parameters.
+fn covariance(jacobian: &[[f64; 2]], r: &[f64], inflate: f64) -> Option<Matrix2<f64>> {
+    let mut h = Matrix2::zeros();
+    for row in jacobian {
+        let j = Vector2::new(row[0], row[1]);
+        h += j * j.transpose();
+    }
+    let h_inv = h.try_inverse()?;
+    // Residuals come 4 to a point; a block is a whole number of points.
+    let points = r.len() / 4;
+    let block = ((points as f64).sqrt().ceil() as usize).max(1) * 4;
+    let mut meat = Matrix2::zeros();
+    let mut blocks = 0usize;
+    for (jb, rb) in jacobian.chunks(block).zip(r.chunks(block)) {
+        let g = jb.iter().zip(rb).fold(Vector2::zeros(), |g, (row, &rk)| {
+            g + Vector2::new(row[0], row[1]) * rk
+        });
+        meat += g * g.transpose();
+        blocks += 1;
+    }
+    let noise = h_inv * inflate;
+    if blocks <= 6 {
+        return Some(noise);
+    }
+    let sandwich = h_inv * meat * h_inv * (blocks as f64 / (blocks - 3) as f64);
+    Some(psd_max(&noise, &sandwich))
+}
+
+/// The analyzer's own discretisation error in (depth, location): the shift
+/// of the estimate that the transient model at twice its samples per
+/// revolution would give, `H^-1 J^T (rho_coarse - rho_fine)` to first order.
+/// At 16 samples per revolution the order tracker sees the crack's 4X and
+/// 6X alias a little differently than at the acquisition rate; without noise
+/// that moved the estimate by about 2e-4 pp, several times the noise-only
+/// spread. The shift is added to the covariance as `delta delta^T`; with
+/// noise it is negligible.
+fn numerical_error(
+    jacobian: &[[f64; 2]],
+    r: &[f64],
+    data: &FitData,
+    obj: &Objective,
+    d: f64,
+    l: f64,
+) -> Option<Vector2<f64>> {
+    let tr = data.transient.as_ref()?;
+    let mut fine = data.clone();
+    if let Some(t) = fine.transient.as_mut() {
+        t.sample_rate_hz = 2.0 * tr.sample_rate_hz;
+    }
+    let rotor = obj.space.rotor(d, l)?;
+    obj.evaluations.fetch_add(1, Ordering::Relaxed);
+    let (r_fine, _) = residuals(&fine.points, &model_curve(&rotor, &fine));
+    let mut h = Matrix2::zeros();
+    let mut g = Vector2::zeros();
+    for ((row, &a), &b) in jacobian.iter().zip(r).zip(&r_fine) {
+        let j = Vector2::new(row[0], row[1]);
+        h += j * j.transpose();
+        g += j * (a - b);
+    }
+    Some(h.try_inverse()? * g)
+}
+
+/// A covariance at least as large as both `a` and `b` in every direction:
+/// `a` plus the positive part of `b - a`.
+fn psd_max(a: &Matrix2<f64>, b: &Matrix2<f64>) -> Matrix2<f64> {
+    let diff = (b - a).symmetric_eigen();
+    let mut out = *a;
+    for k in 0..2 {
+        let v = diff.eigenvectors.column(k);
+        out += v * v.transpose() * diff.eigenvalues[k].max(0.0);
+    }
+    out
 }
 
 /// The outline of `(x - c)^T cov^-1 (x - c) = level` in 64 points.

@@ -14,6 +14,7 @@ pub mod score;
 
 pub mod text;
 pub mod truth;
+pub mod warnings;
 
 use std::path::Path;
 
@@ -28,6 +29,7 @@ pub use fit::FitResult;
 pub use model::{CrackSpace, FitData, FitPoint, Transient};
 pub use paper::{Candidate, PaperResult};
 pub use truth::Truth;
+pub use warnings::{Warning, WarningKind};
 
 /// Which diagnostic procedure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -153,7 +155,9 @@ pub struct Diagnosis {
     pub truth: Option<Truth>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<EstimateError>,
-    /// What the reader should know (an incomplete file analysed, clipping...).
+    /// Conditions under which the numbers are less than they look.
+    pub warnings: Vec<Warning>,
+    /// What the reader should know (an incomplete file analysed, no crack found...).
     pub notes: Vec<String>,
 }
 
@@ -193,12 +197,6 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
             "the file is incomplete; only its intact prefix ({:.3} s) was analysed: {}",
             a.signals.duration_s(),
             a.signals.problem.as_deref().unwrap_or("cut short")
-        ));
-    }
-    if a.signals.clipped_samples > 0 {
-        notes.push(format!(
-            "{} samples had a probe outside its linear range; those probes were left out of the tilt solve",
-            a.signals.clipped_samples
         ));
     }
     let measured = Measured {
@@ -248,6 +246,7 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
         stated_noise_rad_rms: cal.stated_noise_rad_rms,
         truth: None,
         error: None,
+        warnings: warnings::warnings(a, a.detection.detected, None),
         notes,
     };
     if a.profile.kind == analysis::ProfileKind::Constant {
@@ -312,6 +311,7 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
                     depth_std_pp: Some(r.depth_std_pp),
                     location_std_mm: Some(r.location_std_mm),
                 });
+                d.warnings = warnings::warnings(a, d.detected, Some(&r));
                 d.fit = Some(r);
             }
         }
@@ -322,11 +322,16 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
 /// Seconds before the transient window in which the model starts from the
 /// steady state and is not compared (six decay time constants of the rig).
 const TRANSIENT_LEAD_S: f64 = 3.0;
-/// The transient window around the apparent peak [s]: the sweep's lag
-/// builds up over a few decay times before the peak and rings out over six
-/// after it; outside, the steady model is within the noise.
-const TRANSIENT_BEFORE_S: f64 = 8.0;
-const TRANSIENT_AFTER_S: f64 = 8.0;
+/// Revolutions the transient model simulates at most, centred on the
+/// apparent peak. The steady model's error off resonance falls only as the
+/// square of the detuning (about `n' / delta^2` relative, with `n'` the 2X
+/// frequency's sweep rate): with a window of 8 s either side of the peak it
+/// was 0.1 to 1 % of the 2X at the window's edges, far above the noise of a
+/// fine probe, and the fit's stated uncertainty missed the truth. The whole
+/// ramp is therefore simulated; past this many revolutions (about 330 s at
+/// 60 Hz, already 8 Hz of detuning either side on a 0.05 Hz/s ramp, where
+/// the steady model is within 1e-4 of the 2X) the rest is steady.
+const MAX_TRANSIENT_REVOLUTIONS: usize = 20_000;
 /// Revolutions averaged into one point outside the transient window, where
 /// the 2X changes slowly with speed.
 const STEADY_BIN_REVOLUTIONS: usize = 8;
@@ -365,8 +370,21 @@ pub fn fit_data(a: &Analysis) -> (FitData, FitData) {
         revs.first().map_or(0.0, |r| r.start_s),
         revs.last().map_or(0.0, |r| r.end_s),
     );
-    let start = (t_peak - TRANSIENT_BEFORE_S - TRANSIENT_LEAD_S).max(t_first);
-    let end = (t_peak + TRANSIENT_AFTER_S).min(t_last);
+    let (start, end) = if revs.len() <= MAX_TRANSIENT_REVOLUTIONS {
+        (t_first, t_last)
+    } else {
+        let k_peak = revs.partition_point(|r| r.end_s <= t_peak);
+        let lo = k_peak
+            .saturating_sub(MAX_TRANSIENT_REVOLUTIONS / 2)
+            .min(revs.len() - MAX_TRANSIENT_REVOLUTIONS);
+        let hi = lo + MAX_TRANSIENT_REVOLUTIONS - 1;
+        let start = if lo == 0 {
+            t_first
+        } else {
+            (revs[lo].start_s - TRANSIENT_LEAD_S).max(t_first)
+        };
+        (start, revs[hi].end_s)
+    };
     let compare_from = if start <= t_first {
         t_first
     } else {

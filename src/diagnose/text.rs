@@ -144,6 +144,9 @@ pub fn summary(d: &Diagnosis) -> String {
         }
         let _ = writeln!(o);
     }
+    for w in &d.warnings {
+        let _ = writeln!(o, "warning:     {}", w.message);
+    }
     for n in &d.notes {
         let _ = writeln!(o, "note:        {n}");
     }
