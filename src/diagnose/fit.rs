@@ -210,7 +210,7 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
         .jacobian
         .as_deref()
         .and_then(|j| covariance(j, &r, inflate))
-        .map(|c| c + numerical * numerical.transpose())
+        .map(|c| c + numerical * numerical.transpose() * 2.0)
         .unwrap_or_else(|| Matrix2::from_diagonal_element(f64::INFINITY));
     let (sd, sl) = (cov[(0, 0)].max(0.0).sqrt(), cov[(1, 1)].max(0.0).sqrt());
     let alternatives: Vec<Alternative> = refined
@@ -404,8 +404,11 @@ fn covariance(jacobian: &[[f64; 2]], r: &[f64], inflate: f64) -> Option<Matrix2<
 /// At 16 samples per revolution the order tracker sees the crack's 4X and
 /// 6X alias a little differently than at the acquisition rate; without noise
 /// that moved the estimate by about 2e-4 pp, several times the noise-only
-/// spread. The shift is added to the covariance as `delta delta^T`; with
-/// noise it is negligible.
+/// spread. The shift is added to the covariance twice, as `2 delta
+/// delta^T`: once for the model's own error and once for an error of the
+/// same kind and size in how the data were made (the simulator's stepper
+/// blends its transition matrices between knots, which no analyzer can
+/// see). With noise the term is negligible.
 fn numerical_error(
     jacobian: &[[f64; 2]],
     r: &[f64],
