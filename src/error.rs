@@ -1,6 +1,15 @@
 //! Errors the library reports to its users. Every rejected input names the
 //! field, the value it was given and the range that is allowed, so that a
-//! scenario author can fix the file without reading the source.
+//! scenario author can fix the file without reading the source. The variants
+//! sort failures by what the user can do about them: fix the input
+//! ([`Error::OutOfRange`], [`Error::Parse`], ...), fix the environment
+//! ([`Error::Io`], [`Error::OutputExists`]), or get the data again
+//! ([`Error::Incomplete`], [`Error::Damaged`]); the command-line tools choose
+//! their exit status by variant ([`crate::cli::exit`]).
+//!
+//! Each message states its cause once: an error that prints its cause in its
+//! own text does not also return it from `source()`, since chain printers
+//! (`anyhow`'s `{:#}`) would print it twice.
 
 use std::fmt;
 
@@ -24,13 +33,26 @@ pub enum Error {
     /// A TOML document that does not parse or does not match the schema.
     #[error("{context}: {message}")]
     Parse { context: String, message: String },
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    /// A file could not be read or written. The cause is part of the
+    /// message and not a `source()` (see the module documentation).
+    #[error("{path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
+    /// An output file exists and the command was not asked to replace it
+    /// (`--force`). Nothing was written.
+    #[error("{}", exists_message(paths))]
+    OutputExists { paths: Vec<String> },
+    /// A recording that is not complete (cut short, still being written, or
+    /// unreadable past some byte) where a complete one is required. Its
+    /// intact prefix can be read ([`crate::record::Recording::open_prefix`],
+    /// `--allow-incomplete`).
+    #[error("{path}: {problem}")]
+    Incomplete { path: String, problem: String },
+    /// Data that fails a check of its own integrity while it is read or
+    /// verified: a chunk whose CRC or compressed data is wrong, a record
+    /// that does not frame, a dataset file whose SHA-256 is not the one its
+    /// manifest holds.
+    #[error("{path}: {problem}")]
+    Damaged { path: String, problem: String },
     /// The model was asked for something it cannot give (for example a 2X
     /// resonance of a rotor whose forward mode never meets 2n).
     #[error("{0}")]
@@ -60,11 +82,18 @@ impl Error {
     }
 
     /// An I/O error with the path it concerns.
-    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+    pub fn io(path: impl AsRef<std::path::Path>, cause: std::io::Error) -> Self {
         Error::Io {
             path: path.as_ref().display().to_string(),
-            source,
+            cause,
         }
+    }
+}
+
+fn exists_message(paths: &[String]) -> String {
+    match paths {
+        [one] => format!("{one} exists: pass --force to replace it"),
+        _ => format!("{} exist: pass --force to replace them", paths.join(", ")),
     }
 }
 
@@ -102,5 +131,39 @@ pub fn check_positive(field: &str, value: f64, hi: f64, unit: &str) -> Result<f6
             value,
             format!("must be greater than 0 and at most {hi}{unit}"),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `{:#}` of anyhow prints an error and then each `source()`: the cause
+    /// of an I/O error must appear once.
+    #[test]
+    fn an_io_cause_is_printed_once() {
+        let cause = std::fs::read("/nonexistent/crackrig-test").unwrap_err();
+        let e = Error::io("nonexist.toml", cause);
+        assert!(std::error::Error::source(&e).is_none());
+        let shown = format!("{:#}", anyhow::Error::from(e));
+        assert_eq!(
+            shown,
+            "nonexist.toml: No such file or directory (os error 2)"
+        );
+    }
+
+    #[test]
+    fn existing_outputs_are_listed() {
+        let one = Error::OutputExists {
+            paths: vec!["a.csv".into()],
+        };
+        assert_eq!(one.to_string(), "a.csv exists: pass --force to replace it");
+        let two = Error::OutputExists {
+            paths: vec!["d/a.png".into(), "d/b.png".into()],
+        };
+        assert_eq!(
+            two.to_string(),
+            "d/a.png, d/b.png exist: pass --force to replace them"
+        );
     }
 }

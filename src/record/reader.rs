@@ -4,14 +4,17 @@
 //! The file is read into memory and walked record by record with checked
 //! arithmetic; chunks are decompressed one at a time by the mcap crate's
 //! sans-io reader, with their CRC checked before any record inside is used.
-//! Corrupt or truncated input gives an [`Error::Parse`] that names the byte
-//! offset and the record, never a panic or a hang: every length read from
-//! the file is checked against the bytes that are really there before the
-//! mcap crate parses (and allocates for) a record.
+//! Corrupt or truncated input gives an error that names the byte offset and
+//! the record, never a panic or a hang: every length read from the file is
+//! checked against the bytes that are really there before the mcap crate
+//! parses (and allocates for) a record. A file that is not MCAP at all is an
+//! [`Error::Parse`]; a record that fails its framing or CRC is
+//! [`Error::Damaged`].
 //!
 //! A file without a valid footer (still being written, or cut short) is
-//! refused by [`Recording::open`]; [`Recording::open_prefix`] reads its intact
-//! prefix instead, up to the last intact chunk.
+//! refused by [`Recording::open`] with [`Error::Incomplete`];
+//! [`Recording::open_prefix`] reads its intact prefix instead, up to the last
+//! intact chunk.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -300,11 +303,7 @@ impl Recording {
 
     fn load(path: &Path, allow_prefix: bool) -> Result<Recording> {
         let data = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let parse_err = |message: String| Error::Parse {
-            context: path.display().to_string(),
-            message,
-        };
-        check_magic(&data).map_err(parse_err)?;
+        check_magic(path, &data)?;
 
         let mut rec = Recording {
             path: path.to_path_buf(),
@@ -360,7 +359,10 @@ impl Recording {
                     len, rec.data_end
                 )
             };
-            return Err(parse_err(format!("{p}{hint}")));
+            return Err(Error::Incomplete {
+                path: path.display().to_string(),
+                problem: format!("{p}{hint}"),
+            });
         }
         rec.complete = problem.is_none();
         rec.problem = problem;
@@ -420,7 +422,11 @@ impl Recording {
         }
         if let Some((at, e)) = failed {
             if !allow_prefix {
-                return Err(e);
+                // What precedes the fault is readable as a prefix.
+                return Err(match e {
+                    Error::Damaged { path, problem } => Error::Incomplete { path, problem },
+                    other => other,
+                });
             }
             let why = format!("the intact prefix ends at byte {at}: {e}");
             self.problem = Some(match self.problem.take() {
@@ -456,10 +462,11 @@ impl Recording {
         Ok(())
     }
 
+    /// A record of the data section that fails its framing or checks.
     fn parse_err(&self, message: String) -> Error {
-        Error::Parse {
-            context: self.path.display().to_string(),
-            message,
+        Error::Damaged {
+            path: self.path.display().to_string(),
+            problem: message,
         }
     }
 }
@@ -468,12 +475,21 @@ fn truncated_message(len: usize) -> String {
     format!("truncated at byte {len} (no footer): the file is incomplete or still being written")
 }
 
-fn check_magic(data: &[u8]) -> std::result::Result<(), String> {
+/// A file that does not open with the MCAP magic is not a recording (bad
+/// input); one that holds only part of the magic is one cut short.
+fn check_magic(path: &Path, data: &[u8]) -> Result<()> {
+    let shown = || path.display().to_string();
     if data.is_empty() {
-        return Err("empty file (0 bytes): not an MCAP file".into());
+        return Err(Error::Parse {
+            context: shown(),
+            message: "empty file (0 bytes): not an MCAP file".into(),
+        });
     }
     if data.len() < MAGIC.len() && MAGIC.starts_with(data) {
-        return Err(truncated_message(data.len()));
+        return Err(Error::Incomplete {
+            path: shown(),
+            problem: truncated_message(data.len()),
+        });
     }
     if !data.starts_with(MAGIC) {
         let shown: String = data
@@ -482,9 +498,12 @@ fn check_magic(data: &[u8]) -> std::result::Result<(), String> {
             .map(|b| format!("{b:02x}"))
             .collect::<Vec<_>>()
             .join(" ");
-        return Err(format!(
-            "not an MCAP file: bad magic at byte 0 (found {shown}, expected 89 4d 43 41 50 30 0d 0a)"
-        ));
+        return Err(Error::Parse {
+            context: path.display().to_string(),
+            message: format!(
+                "not an MCAP file: bad magic at byte 0 (found {shown}, expected 89 4d 43 41 50 30 0d 0a)"
+            ),
+        });
     }
     Ok(())
 }

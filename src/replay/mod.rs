@@ -824,9 +824,9 @@ pub fn run_until(opts: &ReplayOptions, notes: &mut dyn Write, stop: &AtomicBool)
     if !rec.is_complete() {
         let problem = rec.problem().unwrap_or("no footer");
         if !opts.allow_incomplete {
-            return Err(Error::Parse {
-                context: shown,
-                message: format!(
+            return Err(Error::Incomplete {
+                path: shown,
+                problem: format!(
                     "{problem}; replay refuses an incomplete file: --allow-incomplete plays its intact prefix (up to the last intact chunk)"
                 ),
             });
