@@ -1,13 +1,18 @@
 //! Pieces the command-line tools share: the inclusive `start:stop:step`
-//! range syntax, and output files that appear under their final name only
-//! when complete (written to a temporary name in the same directory, then
-//! renamed), so that an interrupted run never leaves a half-written file.
+//! range syntax, the overwrite policy of output files ([`check_outputs`]),
+//! and output files that appear under their final name only when complete
+//! (written to a temporary name in the same directory, then renamed), so
+//! that an interrupted run never leaves a half-written file. Standard output
+//! ([`stdout`]) and exit statuses ([`exit`]) have their own modules.
 //!
 //! A run killed outright (SIGKILL, a power cut) cannot remove its temporary
 //! file. The first time a process writes into a directory it therefore
 //! removes the temporary files there whose writer process no longer exists
 //! ([`claim_temp_sibling`]), so that repeated interruptions of a resumable
 //! sweep do not pile up partial recordings.
+
+pub mod exit;
+pub mod stdout;
 
 use std::path::{Path, PathBuf};
 
@@ -148,6 +153,54 @@ pub fn check_output_dir(path: &Path) -> Result<()> {
     }
 }
 
+/// The overwrite policy of every command that writes files: an output that
+/// exists is refused unless `force`, with all of them named
+/// ([`Error::OutputExists`]). One that is not a regular file (a directory, a
+/// device) is refused even with `force`, since the rename that puts a
+/// complete file in place would replace it. Commands call this with every
+/// path they may write before they start work, so that a refused command
+/// writes nothing.
+pub fn check_outputs<P: AsRef<Path>>(paths: &[P], force: bool) -> Result<()> {
+    let mut existing = Vec::new();
+    for path in paths {
+        let path = path.as_ref();
+        match std::fs::metadata(path) {
+            Ok(m) if !m.is_file() => {
+                return Err(Error::io(
+                    path,
+                    std::io::Error::new(
+                        std::io::ErrorKind::AlreadyExists,
+                        "exists and is not a regular file: an output is written under a \
+                         temporary name and renamed into place, which would replace it; \
+                         choose a file path",
+                    ),
+                ));
+            }
+            Ok(_) => existing.push(path.display().to_string()),
+            Err(_) => {}
+        }
+    }
+    if existing.is_empty() || force {
+        Ok(())
+    } else {
+        Err(Error::OutputExists { paths: existing })
+    }
+}
+
+/// Creates the output directory `dir` (and its parents), naming the option
+/// that gave it in the error.
+pub fn create_output_dir(option: &str, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Error::io(
+            dir,
+            std::io::Error::new(
+                e.kind(),
+                format!("cannot create the {option} directory: {e}"),
+            ),
+        )
+    })
+}
+
 /// Writes `path` through `write`, which receives a temporary path; renames
 /// it into place on success and removes it on failure.
 pub fn write_atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
@@ -230,6 +283,33 @@ mod tests {
         write_text(&path, "whole").unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "whole");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn existing_outputs_are_refused_unless_forced() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b, c) = (
+            dir.path().join("a.csv"),
+            dir.path().join("b.png"),
+            dir.path().join("c.png"),
+        );
+        check_outputs(&[&a, &b], false).unwrap();
+        std::fs::write(&a, "kept").unwrap();
+        std::fs::write(&c, "kept").unwrap();
+        match check_outputs(&[&a, &b, &c], false) {
+            Err(Error::OutputExists { paths }) => {
+                assert_eq!(paths, [a.display().to_string(), c.display().to_string()])
+            }
+            other => panic!("{other:?}"),
+        }
+        check_outputs(&[&a, &b, &c], true).unwrap();
+        // A directory is never replaced.
+        let sub = dir.path().join("sub.png");
+        std::fs::create_dir(&sub).unwrap();
+        for force in [false, true] {
+            let e = check_outputs(&[&sub], force).unwrap_err().to_string();
+            assert!(e.contains("is not a regular file"), "{e}");
+        }
     }
 
     #[test]

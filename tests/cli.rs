@@ -1,30 +1,32 @@
-//! The `crackrig` command line as users and later tools call it: the JSON
-//! contract of `model`, the CSV columns of `map`, `campbell` and `locus`,
-//! and clear errors with a non-zero status for bad input.
+//! The command lines of `crackrig` and `crackdiag` as users and later tools
+//! call them: the JSON contract of `model`, the CSV columns of `map`,
+//! `campbell` and `locus`, clear errors that state each cause once, the
+//! exit statuses of README.md ("Exit status"), the overwrite policy of
+//! every command that writes files ("Output files"), and a quiet end when
+//! the reader of stdout has gone (`| head`).
 
-use std::process::Command;
+mod common;
 
-fn crackrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_crackrig"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use std::path::{Path, PathBuf};
+
+use common::{
+    CRACKDIAG, CRACKRIG, DAMAGED, FAILURE, Run, USAGE, crackdiag, crackrig, with_closed_stdout,
+};
+
+const FIXTURE: &str = "fixtures/tiny-gfc.mcap";
 
 fn ok(args: &[&str]) -> String {
-    let out = crackrig(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    crackrig(args).succeeded(&format!("crackrig {args:?}"))
 }
 
 fn fails(args: &[&str]) -> String {
-    let out = crackrig(args);
-    assert!(!out.status.success(), "{args:?} should fail");
-    String::from_utf8(out.stderr).unwrap()
+    crackrig(args)
+        .failed_with(FAILURE, &format!("crackrig {args:?}"))
+        .to_string()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
 }
 
 #[test]
@@ -190,4 +192,431 @@ fn campbell_csv_and_summary() {
         body.starts_with("speed_hz,forward_1_hz,backward_1_hz,forward_2_hz,backward_2_hz,stable")
     );
     assert_eq!(body.lines().count(), 202);
+}
+
+// ---------------------------------------------------------------------------
+// A closed stdout: every command that prints ends quietly with status 0, as
+// `replay` does, and still writes the files it was asked for.
+
+/// Runs with the reader of stdout gone: status 0, no panic, no error.
+fn quiet_when_stdout_closed(bin: &str, args: &[&str]) -> Run {
+    let run = with_closed_stdout(bin, args);
+    let what = format!("{bin} {args:?} with stdout closed");
+    run.no_panic(&what);
+    assert_eq!(run.code(), Some(0), "{what}: {}", run.stderr);
+    assert!(!run.stderr.contains("error"), "{what}: {}", run.stderr);
+    run
+}
+
+fn crackrig_quiet(args: &[&str]) -> Run {
+    quiet_when_stdout_closed(CRACKRIG, args)
+}
+
+fn crackdiag_quiet(args: &[&str]) -> Run {
+    quiet_when_stdout_closed(CRACKDIAG, args)
+}
+
+#[test]
+fn closed_stdout_model() {
+    crackrig_quiet(&["model", "--crack", "gfc", "--speed-hz", "50"]);
+    crackrig_quiet(&["model", "--crack", "gfc", "--json"]);
+}
+
+#[test]
+fn closed_stdout_campbell() {
+    crackrig_quiet(&["campbell", "--crack", "gfc"]);
+    let dir = tempfile::tempdir().unwrap();
+    let plot = dir.path().join("campbell.svg");
+    crackrig_quiet(&["campbell", "--speeds-hz", "0:100:10", "--plot", s(&plot)]);
+    assert!(plot.is_file(), "the plot is written all the same");
+}
+
+#[test]
+fn closed_stdout_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("map.csv");
+    let grid = ["--depth-pct", "0:60:30", "--location-pct", "0:100:50"];
+    crackrig_quiet(&[&["map", "--crack", "gfc"][..], &grid].concat());
+    crackrig_quiet(&[&["map", "--crack", "notch", "-o", s(&csv)][..], &grid].concat());
+    assert!(csv.is_file());
+}
+
+#[test]
+fn closed_stdout_locus() {
+    crackrig_quiet(&["locus", "--resonance-hz", "58", "--depth-pct", "10:60:5"]);
+}
+
+#[test]
+fn closed_stdout_simulate() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, json) in [("text.mcap", false), ("json.mcap", true)] {
+        let out = dir.path().join(name);
+        let mut args = vec!["simulate", "fixtures/tiny-gfc.toml", "-o", s(&out)];
+        if json {
+            args.push("--json");
+        }
+        crackrig_quiet(&args);
+        crackrig::record::Recording::open(&out).expect("a complete recording");
+    }
+}
+
+#[test]
+fn closed_stdout_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    crackrig_quiet(&["sweep", "fixtures/tiny-sweep.toml", "-o", s(&data)]);
+    assert!(data.join("manifest.csv").is_file());
+    crackrig_quiet(&["sweep", "--verify", s(&data)]);
+    // A verdict is kept: a mismatch found is status 3 whoever reads stdout.
+    let first = std::fs::read_dir(&data)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .unwrap();
+    let mut bytes = std::fs::read(&first).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(&first, &bytes).unwrap();
+    let run = with_closed_stdout(CRACKRIG, &["sweep", "--verify", s(&data)]);
+    run.failed_with(
+        DAMAGED,
+        "sweep --verify of a damaged dataset, stdout closed",
+    );
+}
+
+#[test]
+fn closed_stdout_info() {
+    crackrig_quiet(&["info", FIXTURE]);
+    crackrig_quiet(&["info", FIXTURE, "--json"]);
+    // An incomplete file stays status 3.
+    let dir = tempfile::tempdir().unwrap();
+    let cut = cut_fixture(dir.path());
+    let run = with_closed_stdout(CRACKRIG, &["info", s(&cut), "--json"]);
+    run.failed_with(DAMAGED, "info --json of a cut file, stdout closed");
+}
+
+#[test]
+fn closed_stdout_replay() {
+    crackrig_quiet(&["replay", FIXTURE, "--max-rate"]);
+    crackrig_quiet(&["replay", FIXTURE, "--max-rate", "--format", "csv"]);
+}
+
+#[test]
+fn closed_stdout_diagnose() {
+    crackdiag_quiet(&["diagnose", FIXTURE]);
+    crackdiag_quiet(&["diagnose", FIXTURE, "--json"]);
+}
+
+#[test]
+fn closed_stdout_score() {
+    crackdiag_quiet(&["score", FIXTURE]);
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    crackdiag_quiet(&["score", FIXTURE, "-o", s(&report)]);
+    assert!(report.join("report.md").is_file());
+}
+
+#[test]
+fn closed_stdout_report() {
+    let dir = tempfile::tempdir().unwrap();
+    crackdiag_quiet(&["report", FIXTURE, "--plot-dir", s(dir.path())]);
+    assert!(dir.path().join("bode.png").is_file());
+}
+
+// ---------------------------------------------------------------------------
+// Each cause once.
+
+#[test]
+fn an_io_cause_is_stated_once() {
+    let run = crackrig(&["simulate", "nonexist.toml"]);
+    run.failed_with(FAILURE, "a missing scenario");
+    assert_eq!(
+        run.stderr,
+        "error: nonexist.toml: No such file or directory (os error 2)\n"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let run = crackrig(&["simulate", s(dir.path())]);
+    run.failed_with(FAILURE, "a directory for a scenario");
+    assert_eq!(
+        run.stderr,
+        format!("error: {}: Is a directory (os error 21)\n", s(dir.path()))
+    );
+    let run = crackdiag(&["diagnose", "nonexist.mcap"]);
+    run.failed_with(FAILURE, "a missing recording");
+    assert_eq!(
+        run.stderr,
+        "crackdiag: error: nonexist.mcap: No such file or directory (os error 2)\n"
+    );
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let to = format!("ws://{}", taken.local_addr().unwrap());
+    let run = crackrig(&["replay", FIXTURE, "--to", &to, "-q"]);
+    run.failed_with(FAILURE, "a WebSocket port in use");
+    assert_eq!(
+        run.stderr,
+        format!("error: --to {to}: Address already in use (os error 98)\n")
+    );
+}
+
+// ---------------------------------------------------------------------------
+// Exit statuses: 0 ok, 1 failure, 2 usage, 3 damaged or incomplete data.
+
+/// A 10 s recording at 10 kHz (three chunks) cut to two thirds of its
+/// bytes: a recording cut short with an intact prefix to analyse.
+fn cut_fixture(dir: &Path) -> PathBuf {
+    static WHOLE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    let whole = WHOLE.get_or_init(|| {
+        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-10s.mcap");
+        ok(&[
+            "simulate",
+            "fixtures/tiny-gfc.toml",
+            "-o",
+            s(&path),
+            "--set",
+            "speed.duration_s=10",
+            "--set",
+            "daq.sample_rate_hz=10000",
+            "--force",
+        ]);
+        path
+    });
+    let bytes = std::fs::read(whole).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    cut
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    for args in [
+        &["model", "--bogus"][..],
+        &["simulate"],
+        &["sweep", "-o", "somewhere"],
+        &["replay", FIXTURE, "--delay", "1"],
+    ] {
+        let run = crackrig(args);
+        run.no_panic(&format!("{args:?}"));
+        assert_eq!(run.code(), Some(USAGE), "{args:?}: {}", run.stderr);
+        assert!(run.stderr.contains("Usage:"), "{args:?}: {}", run.stderr);
+    }
+    for args in [
+        &["diagnose"][..],
+        &["diagnose", FIXTURE, "--method", "guess"],
+        &["report", FIXTURE],
+    ] {
+        let run = crackdiag(args);
+        assert_eq!(run.code(), Some(USAGE), "{args:?}: {}", run.stderr);
+    }
+}
+
+#[test]
+fn bad_input_exits_1() {
+    fails(&["model", "--crack", "gfc", "--depth-pct", "75"]);
+    fails(&["info", "fixtures/tiny-gfc.toml"]);
+    let run = crackdiag(&["diagnose", "fixtures/tiny-gfc.toml"]);
+    let msg = run.failed_with(FAILURE, "diagnose of a TOML file");
+    assert!(msg.contains("not an MCAP file"), "{msg}");
+    let run = crackdiag(&["diagnose", FIXTURE, "--false-alarm-rate", "0.9"]);
+    run.failed_with(FAILURE, "a false-alarm rate out of range");
+}
+
+#[test]
+fn damaged_or_incomplete_data_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let cut = cut_fixture(dir.path());
+    let run = crackrig(&["info", s(&cut)]);
+    let msg = run.failed_with(DAMAGED, "info of a cut file");
+    assert!(msg.contains("intact prefix"), "{msg}");
+    assert!(run.stdout_text().contains("INCOMPLETE"), "described first");
+    crackrig(&["replay", s(&cut), "--max-rate"]).failed_with(DAMAGED, "replay of a cut file");
+    let run = crackdiag(&["diagnose", s(&cut)]);
+    let msg = run.failed_with(DAMAGED, "diagnose of a cut file");
+    assert!(
+        msg.contains("truncated at byte")
+            && msg.ends_with("; --allow-incomplete analyses its intact prefix\n"),
+        "{msg}"
+    );
+    let plots = dir.path().join("plots");
+    let run = crackdiag(&["report", s(&cut), "--plot-dir", s(&plots)]);
+    run.failed_with(DAMAGED, "report of a cut file");
+    assert!(!plots.exists(), "a refused report creates nothing");
+    // Asked to analyse the prefix, it does, and says so.
+    let text = crackdiag(&["diagnose", s(&cut), "--allow-incomplete"])
+        .succeeded("diagnose --allow-incomplete of a cut file");
+    assert!(text.contains("incomplete"), "{text}");
+
+    // A dataset that does not match its manifest.
+    let data = dir.path().join("data");
+    ok(&["sweep", "fixtures/tiny-sweep.toml", "-o", s(&data)]);
+    ok(&["sweep", "--verify", s(&data)]);
+    std::fs::write(data.join("stray.mcap"), b"").unwrap();
+    let run = crackrig(&["sweep", "--verify", s(&data)]);
+    let msg = run.failed_with(DAMAGED, "verify of a dataset with an unlisted file");
+    assert!(
+        msg.contains("does not match its manifest: 1 problem"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn help_lists_the_exit_statuses() {
+    for (bin, args) in [
+        (CRACKRIG, &["--help"][..]),
+        (CRACKRIG, &["info", "--help"]),
+        (CRACKRIG, &["sweep", "--help"]),
+        (CRACKDIAG, &["--help"]),
+        (CRACKDIAG, &["diagnose", "--help"]),
+    ] {
+        let text = common::run(bin, args).succeeded(&format!("{bin} {args:?}"));
+        let table = &text[text.find("Exit status:").expect("an exit status table")..];
+        for line in ["\n  0  ", "\n  1  ", "\n  2  ", "\n  3  ", "\n  130  "] {
+            assert!(table.contains(line), "{args:?}: {line:?} in {table}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// One overwrite policy: an existing output is refused unless --force, and a
+// refused command writes nothing.
+
+/// Runs `bin args` with the files `existing` already there: refused with
+/// status 1, each named, none changed and none of `absent` written; then
+/// with `--force`: done, and every one of both written anew.
+fn refused_unless_forced(bin: &str, args: &[&str], existing: &[PathBuf], absent: &[PathBuf]) {
+    for p in existing {
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, "precious").unwrap();
+    }
+    let what = format!("{bin} {args:?}");
+    let run = common::run(bin, args);
+    let msg = run.failed_with(FAILURE, &what);
+    assert!(msg.contains("--force"), "{what}: {msg}");
+    for p in existing {
+        assert!(msg.contains(s(p)), "{what} names {}: {msg}", p.display());
+        assert_eq!(std::fs::read_to_string(p).unwrap(), "precious", "{what}");
+    }
+    for p in absent {
+        assert!(!p.exists(), "{what} wrote {} though refused", p.display());
+    }
+    let forced = [args, &["--force"]].concat();
+    common::run(bin, &forced).succeeded(&format!("{what} --force"));
+    for p in existing.iter().chain(absent) {
+        let body = std::fs::read(p).unwrap();
+        assert_ne!(body, b"precious", "{what} --force: {}", p.display());
+    }
+    for dir in existing.iter().chain(absent).filter_map(|p| p.parent()) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let name = entry.unwrap().file_name();
+            assert!(
+                !name.to_string_lossy().contains(".partial-"),
+                "{what}: {name:?} left"
+            );
+        }
+    }
+}
+
+#[test]
+fn crackrig_outputs_are_replaced_only_with_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name);
+    refused_unless_forced(
+        CRACKRIG,
+        &[
+            "campbell",
+            "--speeds-hz",
+            "0:100:10",
+            "-o",
+            s(&p("c.csv")),
+            "--plot",
+            s(&p("c.png")),
+        ],
+        &[p("c.png")],
+        &[p("c.csv")],
+    );
+    // The peak plot of map is an output too.
+    refused_unless_forced(
+        CRACKRIG,
+        &[
+            "map",
+            "--crack",
+            "gfc",
+            "--depth-pct",
+            "0:60:30",
+            "--location-pct",
+            "0:100:50",
+            "-o",
+            s(&p("m.csv")),
+            "--plot",
+            s(&p("m.svg")),
+        ],
+        &[p("m-peak.svg")],
+        &[p("m.csv"), p("m.svg")],
+    );
+    refused_unless_forced(
+        CRACKRIG,
+        &[
+            "locus",
+            "--resonance-hz",
+            "58",
+            "--depth-pct",
+            "30:60:10",
+            "-o",
+            s(&p("l.csv")),
+            "--plot",
+            s(&p("l.svg")),
+        ],
+        &[p("l.csv")],
+        &[p("l.svg")],
+    );
+    refused_unless_forced(
+        CRACKRIG,
+        &[
+            "simulate",
+            "fixtures/tiny-gfc.toml",
+            "-o",
+            s(&p("run.mcap")),
+        ],
+        &[p("run.mcap")],
+        &[],
+    );
+}
+
+#[test]
+fn crackdiag_outputs_are_replaced_only_with_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("diagnose");
+    refused_unless_forced(
+        CRACKDIAG,
+        &["diagnose", FIXTURE, "--plot-dir", s(&d)],
+        &[d.join("orbit.png")],
+        &[
+            d.join("bode-2x-fit.png"),
+            d.join("map-candidates.png"),
+            d.join("bode.png"),
+        ],
+    );
+    let r = dir.path().join("report");
+    refused_unless_forced(
+        CRACKDIAG,
+        &["report", FIXTURE, "--plot-dir", s(&r), "--format", "svg"],
+        &[r.join("bode.svg")],
+        &[r.join("polar-2x.svg"), r.join("cascade.svg")],
+    );
+    let o = dir.path().join("score");
+    refused_unless_forced(
+        CRACKDIAG,
+        &["score", FIXTURE, "-o", s(&o)],
+        &[o.join("summary.csv")],
+        &[o.join("results.csv"), o.join("report.md")],
+    );
+}
+
+#[test]
+fn old_plot_flag_spellings_still_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("d");
+    crackdiag(&["diagnose", FIXTURE, "--plot", s(&d)]).succeeded("diagnose --plot DIR");
+    assert!(d.join("bode-2x-fit.png").is_file());
+    let r = dir.path().join("r");
+    crackdiag(&["report", FIXTURE, "-o", s(&r)]).succeeded("report -o DIR");
+    assert!(r.join("bode.png").is_file());
 }

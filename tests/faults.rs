@@ -12,19 +12,17 @@
 //! need privileges the machine may not give (a second user, a mount
 //! namespace) say why they are skipped instead of passing silently.
 
-use std::io::Read;
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+use common::{CRACKRIG as BIN, DAMAGED, DEADLINE, FAILURE, Run, crackrig, finish, spawn};
 use crackrig::record::Recording;
 
-const BIN: &str = env!("CARGO_BIN_EXE_crackrig");
 const FIXTURE: &str = "fixtures/tiny-gfc.mcap";
-/// Longest any single run may take before it counts as a hang. A run here
-/// takes milliseconds to a second; a loaded CI machine is given 20x.
-const DEADLINE: Duration = Duration::from_secs(30);
 
 /// SplitMix64: a fixed-seed generator for kill times and offsets, so that
 /// the cases are the same on every run.
@@ -43,108 +41,6 @@ impl Rng {
     fn range(&mut self, lo: u64, hi: u64) -> u64 {
         lo + self.next() % (hi - lo)
     }
-}
-
-/// What a finished run left.
-struct Run {
-    status: ExitStatus,
-    stdout: Vec<u8>,
-    stderr: String,
-}
-
-impl Run {
-    fn code(&self) -> Option<i32> {
-        self.status.code()
-    }
-
-    /// Asserts the run failed as crackrig fails: status 2 and an
-    /// `error: ...` line, without a panic; gives the message.
-    fn failed(&self, what: &str) -> &str {
-        self.no_panic(what);
-        assert_eq!(
-            self.code(),
-            Some(2),
-            "{what}: expected a clean failure, got {:?}; stderr: {}",
-            self.status,
-            self.stderr
-        );
-        assert!(
-            self.stderr.starts_with("error: ") || self.stderr.contains("\nerror: "),
-            "{what}: {}",
-            self.stderr
-        );
-        &self.stderr
-    }
-
-    fn succeeded(&self, what: &str) {
-        self.no_panic(what);
-        assert!(
-            self.status.success(),
-            "{what}: {:?}; stderr: {}",
-            self.status,
-            self.stderr
-        );
-    }
-
-    fn no_panic(&self, what: &str) {
-        assert!(
-            !self.stderr.contains("panicked at") && self.code() != Some(101),
-            "{what}: panicked: {}",
-            self.stderr
-        );
-    }
-
-    fn stdout_text(&self) -> String {
-        String::from_utf8_lossy(&self.stdout).into_owned()
-    }
-}
-
-/// Spawns `cmd` with piped output and no stdin.
-fn spawn(cmd: &mut Command) -> Child {
-    cmd.stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{cmd:?}: {e}"))
-}
-
-/// Waits for `child` with a deadline, reading its output meanwhile; kills
-/// it and fails the test if it hangs.
-fn finish(mut child: Child, what: &str, deadline: Duration) -> Run {
-    let mut out = child.stdout.take().expect("piped stdout");
-    let mut err = child.stderr.take().expect("piped stderr");
-    let out = std::thread::spawn(move || {
-        let mut v = Vec::new();
-        let _ = out.read_to_end(&mut v);
-        v
-    });
-    let err = std::thread::spawn(move || {
-        let mut v = Vec::new();
-        let _ = err.read_to_end(&mut v);
-        String::from_utf8_lossy(&v).into_owned()
-    });
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if start.elapsed() > deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what}: still running after {deadline:?} (a hang)");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
-    Run {
-        status,
-        stdout: out.join().unwrap(),
-        stderr: err.join().unwrap(),
-    }
-}
-
-fn crackrig(args: &[&str]) -> Run {
-    let what = format!("crackrig {}", args.join(" "));
-    finish(spawn(Command::new(BIN).args(args)), &what, DEADLINE)
 }
 
 fn s(p: &Path) -> &str {
@@ -210,13 +106,18 @@ fn check_truncated(original: &[u8], cut: usize, dir: &Path) {
     let where_ = format!("truncated at byte {cut}");
 
     // info describes an incomplete file from its intact prefix (marked
-    // INCOMPLETE with the offset) but exits 2 saying so, and refuses one
-    // that is not MCAP yet (shorter than the magic).
+    // INCOMPLETE with the offset) but exits 3 (damaged or incomplete data)
+    // saying so, and refuses one that is not MCAP yet (shorter than the
+    // magic), also with 3: it is a recording cut short.
     let info = crackrig(&["info", s(&path)]);
     if cut < 8 {
-        assert!(info.failed("info").contains(&where_), "{}", info.stderr);
+        assert!(
+            info.failed_with(DAMAGED, "info").contains(&where_),
+            "{}",
+            info.stderr
+        );
     } else {
-        let msg = info.failed(&format!("info on a file cut at {cut}"));
+        let msg = info.failed_with(DAMAGED, &format!("info on a file cut at {cut}"));
         assert!(
             msg.contains(&where_) && msg.contains("intact prefix"),
             "cut at {cut}: {msg}"
@@ -230,7 +131,7 @@ fn check_truncated(original: &[u8], cut: usize, dir: &Path) {
 
     // replay refuses it, saying where and what to do.
     let refused = crackrig(&["replay", s(&path), "--max-rate", "-q"]);
-    let msg = refused.failed(&format!("replay of a file cut at {cut}"));
+    let msg = refused.failed_with(DAMAGED, &format!("replay of a file cut at {cut}"));
     assert!(msg.contains(&where_), "cut at {cut}: {msg}");
     if cut >= 8 {
         assert!(msg.contains("--allow-incomplete"), "cut at {cut}: {msg}");
@@ -247,9 +148,10 @@ fn check_truncated(original: &[u8], cut: usize, dir: &Path) {
     let played = crackrig(&["replay", s(&path), "--max-rate", "--allow-incomplete"]);
     let expected = replayable_in_prefix(&path);
     if expected == 0 {
-        let msg = played.failed(&format!(
-            "replay --allow-incomplete of an empty prefix ({cut})"
-        ));
+        let msg = played.failed_with(
+            FAILURE,
+            &format!("replay --allow-incomplete of an empty prefix ({cut})"),
+        );
         assert!(msg.contains("nothing to replay"), "cut at {cut}: {msg}");
         return;
     }
@@ -340,7 +242,7 @@ fn flipped_bytes_inside_chunks_are_errors_that_name_the_chunk() {
                     a.insert(1, s(&path));
                     let run = crackrig(&a);
                     let what = format!("{} with byte {off} of the chunk at {at} flipped", args[0]);
-                    let msg = run.failed(&what);
+                    let msg = run.failed_with(DAMAGED, &what);
                     assert!(
                         msg.contains("chunk") && msg.contains(&where_),
                         "{what}: {msg}"
@@ -380,7 +282,9 @@ fn random_damage_anywhere_never_panics_or_hangs() {
             run.no_panic(&format!("damaged file {i}"));
             match run.code() {
                 Some(0) => {}
-                Some(2) => assert!(
+                // A flipped magic makes it no recording at all (1); any
+                // other detected damage is 3.
+                Some(FAILURE | DAMAGED) => assert!(
                     run.stderr.contains("byte") || run.stderr.contains("message"),
                     "damaged file {i}: {}",
                     run.stderr
@@ -414,12 +318,19 @@ fn empty_and_non_mcap_files_are_refused_by_both_tools() {
             if tool == "info" && name == "magic-only.mcap" {
                 // The magic alone is a recording with nothing in it yet:
                 // described, and refused as incomplete.
-                let msg = run.failed(name);
+                let msg = run.failed_with(DAMAGED, name);
                 assert!(msg.contains(needle), "{msg}");
                 assert!(run.stdout_text().contains(needle), "{}", run.stdout_text());
                 continue;
             }
-            let msg = run.failed(&format!("{tool} {name}"));
+            // Bytes that are not MCAP are bad input (1); the magic alone is
+            // a recording cut short (3).
+            let status = if name == "magic-only.mcap" {
+                DAMAGED
+            } else {
+                FAILURE
+            };
+            let msg = run.failed_with(status, &format!("{tool} {name}"));
             assert!(msg.contains(needle), "{tool} {name}: {msg}");
             assert!(
                 msg.contains(s(&path)),
@@ -722,7 +633,7 @@ fn an_unwritable_output_directory_is_a_clear_error() {
         "simulate into a read-only directory",
         DEADLINE,
     );
-    let msg = run.failed("simulate into a read-only directory");
+    let msg = run.failed_with(FAILURE, "simulate into a read-only directory");
     assert!(
         msg.contains(s(&locked)) && msg.contains("Permission denied"),
         "names the place and the reason: {msg}"
@@ -750,7 +661,7 @@ fn an_unwritable_output_directory_is_a_clear_error() {
         "sweep into a read-only directory",
         DEADLINE,
     );
-    let msg = run.failed("sweep into a read-only directory");
+    let msg = run.failed_with(FAILURE, "sweep into a read-only directory");
     assert!(msg.contains("Permission denied"), "{msg}");
     assert!(!data.exists());
     std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).unwrap();
@@ -821,7 +732,7 @@ fn a_full_disk_is_a_clear_error_and_leaves_nothing() {
     };
     run.no_panic("simulate onto a full disk");
     let out = run.stdout_text();
-    assert!(out.contains("exit=2\n"), "{out}\n{}", run.stderr);
+    assert!(out.contains("exit=1\n"), "{out}\n{}", run.stderr);
     let left: Vec<&str> = out
         .lines()
         .skip_while(|l| !l.starts_with("exit="))
@@ -848,7 +759,7 @@ fn an_existing_output_is_refused_unless_forced() {
     let out = dir.path().join("run.mcap");
     std::fs::write(&out, "precious").unwrap();
     let run = crackrig(&["simulate", "fixtures/tiny-gfc.toml", "-o", s(&out)]);
-    let msg = run.failed("simulate onto an existing file");
+    let msg = run.failed_with(FAILURE, "simulate onto an existing file");
     assert!(msg.contains("exists") && msg.contains("--force"), "{msg}");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "precious");
 
@@ -876,7 +787,7 @@ fn an_existing_output_is_refused_unless_forced() {
         s(&not_file),
         "--force",
     ]);
-    let msg = run.failed("simulate --force onto a directory");
+    let msg = run.failed_with(FAILURE, "simulate --force onto a directory");
     assert!(msg.contains(s(&not_file)), "{msg}");
     assert!(not_file.is_dir());
     let (_, others) = listing(dir.path());
@@ -1137,7 +1048,7 @@ fn a_schema_the_descriptor_library_chokes_on_is_a_clear_error() {
     w.finish().unwrap();
     drop(w);
     let run = crackrig(&["replay", s(&path), "--max-rate", "-q"]);
-    let msg = run.failed("replay of a recording with a proto5 schema");
+    let msg = run.failed_with(FAILURE, "replay of a recording with a proto5 schema");
     assert!(
         msg.contains("topic /rig/keyphasor") && msg.contains("declares syntax \"proto5\""),
         "{msg}"

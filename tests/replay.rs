@@ -12,6 +12,9 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::{DAMAGED, FAILURE};
 use crackrig::record::{Decoded, RecordMessage, Recording, SCHEMA_PROBES};
 use prost::Message as _;
 
@@ -35,13 +38,17 @@ fn ok(args: &[&str]) -> Output {
     out
 }
 
+/// Fails with bad input (status 1).
 fn fails(args: &[&str]) -> String {
-    let out = run(args);
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert_eq!(out.status.code(), Some(2), "{args:?} should fail: {err}");
-    assert!(!err.contains("panicked"), "{err}");
+    fails_with(FAILURE, args)
+}
+
+/// Fails with exit status `code` and one `error: ` line.
+fn fails_with(code: i32, args: &[&str]) -> String {
+    let run = common::crackrig(args);
+    let err = run.failed_with(code, &format!("{args:?}"));
     assert!(err.starts_with("error: "), "{err}");
-    err
+    err.to_string()
 }
 
 /// Every message of a recording in the order replay plays them: log time,
@@ -473,7 +480,7 @@ fn incomplete_files_are_refused_unless_allowed_and_corrupt_ones_fail_clearly() {
     let cut = dir.path().join("cut.mcap");
     std::fs::write(&cut, &data[..(last_start + last_end) / 2]).unwrap();
     let cut_s = cut.to_str().unwrap();
-    let err = fails(&["replay", cut_s, "--max-rate"]);
+    let err = fails_with(DAMAGED, &["replay", cut_s, "--max-rate"]);
     assert!(err.contains("no footer"), "{err}");
     assert!(err.contains("replay refuses an incomplete file"), "{err}");
     assert!(
@@ -511,7 +518,7 @@ fn incomplete_files_are_refused_unless_allowed_and_corrupt_ones_fail_clearly() {
     std::fs::write(&bad_path, &bad).unwrap();
     let out = run(&["replay", bad_path.to_str().unwrap(), "--max-rate"]);
     let err = String::from_utf8(out.stderr).unwrap();
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(out.status.code(), Some(DAMAGED), "{err}");
     assert!(err.contains(&format!("chunk at byte {s}")), "{err}");
     assert!(err.contains("CRC") || err.contains("corrupt"), "{err}");
     assert!(out.stdout.is_empty(), "nothing sent from a damaged file");

@@ -5,27 +5,20 @@
 //! amplitude and its backward 2X is far smaller, and so is the cascade's
 //! order-2 column.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
+use std::path::{Path, PathBuf};
+
+use common::{CRACKDIAG, CRACKRIG, FAILURE};
 use crackrig::analysis::{self, ReadOptions, spectrum};
 use crackrig::diagnose::report;
 use crackrig::scenario::Scenario;
 use crackrig::simulate::{self, simulate};
 
-const CRACKRIG: &str = env!("CARGO_BIN_EXE_crackrig");
-const CRACKDIAG: &str = env!("CARGO_BIN_EXE_crackdiag");
-
 const PLOTS: [&str; 5] = ["bode", "polar-2x", "orbit", "cascade", "full-spectrum"];
 
 fn run(bin: &str, args: &[&str]) -> String {
-    let out = Command::new(bin).args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{bin} {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    common::run(bin, args).succeeded(&format!("{bin} {args:?}"))
 }
 
 /// The 2 s constant-speed GFC fixture, simulated afresh.
@@ -85,6 +78,12 @@ fn check_files(dir: &Path, ext: &str, listed: &str) {
         }
     }
     assert_eq!(listed.lines().count(), PLOTS.len(), "{listed}");
+    // The overwrite check before work covers every file written.
+    let planned: Vec<String> = report::plot_paths(dir, ext)
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    assert_eq!(listed.lines().collect::<Vec<_>>(), planned);
 }
 
 #[test]
@@ -98,7 +97,7 @@ fn report_writes_every_plot_as_png_and_svg() {
                 &[
                     "report",
                     file.to_str().unwrap(),
-                    "-o",
+                    "--plot-dir",
                     out.to_str().unwrap(),
                     "--format",
                     ext,
@@ -115,7 +114,7 @@ fn report_writes_every_plot_as_png_and_svg() {
         &[
             "report",
             file.to_str().unwrap(),
-            "-o",
+            "--plot-dir",
             out.to_str().unwrap(),
             "--format",
             "svg",
@@ -202,17 +201,13 @@ fn full_spectrum_and_cascade_agree_with_the_order_tracking() {
 fn report_refuses_a_bad_format_and_speed() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tiny(tmp.path());
-    let out = Command::new(CRACKDIAG)
-        .args([
-            "report",
-            file.to_str().unwrap(),
-            "-o",
-            tmp.path().join("x").to_str().unwrap(),
-            "--orbit-speed-hz=0",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let run = common::crackdiag(&[
+        "report",
+        file.to_str().unwrap(),
+        "--plot-dir",
+        tmp.path().join("x").to_str().unwrap(),
+        "--orbit-speed-hz=0",
+    ]);
+    let err = run.failed_with(FAILURE, "report --orbit-speed-hz=0");
     assert!(err.contains("--orbit-speed-hz"), "{err}");
 }

@@ -9,6 +9,10 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rayon::prelude::*;
 
+use crackrig::Error;
+use crackrig::cli::exit::{self, Status};
+use crackrig::cli::stdout::Printer;
+use crackrig::cli::{check_outputs, create_output_dir};
 use crackrig::crack::{C45Convention, CrackModel};
 use crackrig::diagnose::score::{self, FileScore, Tolerance};
 use crackrig::diagnose::{self, Method, Options};
@@ -85,12 +89,16 @@ struct DiagnoseArgs {
     /// Print the diagnosis as JSON
     #[arg(long)]
     json: bool,
-    /// Write plots (2X Bode with the model for the estimate, contour map with candidates) into DIR
-    #[arg(long, value_name = "DIR")]
-    plot: Option<PathBuf>,
+    /// Write plots (2X Bode with the model for the estimate, contour map with candidates, and the
+    /// plots of `report`) into DIR, created if missing; files there are replaced only with --force
+    #[arg(long, value_name = "DIR", alias = "plot")]
+    plot_dir: Option<PathBuf>,
     /// Plot format
     #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
     format: String,
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -98,8 +106,9 @@ struct ScoreArgs {
     /// Dataset directories (their *.mcap) and/or recordings
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
-    /// Directory for results.csv, summary.csv, by-crack.csv, report.md and accuracy plots
-    #[arg(short = 'o', long, value_name = "REPORT_DIR")]
+    /// Directory for results.csv, summary.csv, by-crack.csv, report.md and accuracy plots, created
+    /// if missing; files there are replaced only with --force
+    #[arg(short = 'o', long, value_name = "DIR")]
     output: Option<PathBuf>,
     /// Worker threads [default: all cores]
     #[arg(long)]
@@ -115,15 +124,18 @@ struct ScoreArgs {
     tol_location_pct: f64,
     #[command(flatten)]
     opts: DiagnoseOpts,
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
 struct ReportArgs {
     /// Recording (.mcap)
     file: PathBuf,
-    /// Output directory for the plots
-    #[arg(short = 'o', long, value_name = "DIR")]
-    output: PathBuf,
+    /// Directory for the plots, created if missing; files there are replaced only with --force
+    #[arg(long, value_name = "DIR", alias = "output", short_alias = 'o')]
+    plot_dir: PathBuf,
     /// Speed for the orbit plot [Hz; default: the 2X peak]
     #[arg(long, value_name = "HZ")]
     orbit_speed_hz: Option<f64>,
@@ -133,22 +145,20 @@ struct ReportArgs {
     /// Analyse the intact prefix of a recording that was cut short
     #[arg(long)]
     allow_incomplete: bool,
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
+    #[arg(long)]
+    force: bool,
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = exit::parse_args();
+    let mut out = Printer::stdout();
     let result = match cli.command {
-        Command::Diagnose(a) => run_diagnose(a),
-        Command::Score(a) => run_score(a),
-        Command::Report(a) => run_report(a),
+        Command::Diagnose(a) => run_diagnose(a, &mut out),
+        Command::Score(a) => run_score(a, &mut out),
+        Command::Report(a) => run_report(a, &mut out),
     };
-    match result {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("crackdiag: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    exit::finish(result, &mut out, "crackdiag: error: ")
 }
 
 fn options(o: &DiagnoseOpts) -> anyhow::Result<Options> {
@@ -177,14 +187,16 @@ fn options(o: &DiagnoseOpts) -> anyhow::Result<Options> {
     })
 }
 
-fn run_diagnose(a: DiagnoseArgs) -> anyhow::Result<ExitCode> {
+fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
     let mut opts = options(&a.opts)?;
-    opts.keep_tilts = a.plot.is_some();
+    opts.keep_tilts = a.plot_dir.is_some();
+    if let Some(dir) = &a.plot_dir {
+        let planned = crackrig::diagnose::plots::diagnosis_plot_paths(dir, &a.format);
+        check_outputs(&planned, a.force)?;
+    }
     let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
-    if let Some(dir) = &a.plot {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            anyhow::anyhow!("cannot create --plot directory {}: {e}", dir.display())
-        })?;
+    if let Some(dir) = &a.plot_dir {
+        create_output_dir("--plot-dir", dir)?;
         let written =
             crackrig::diagnose::plots::diagnosis_plots(&d, &analysis, &opts, dir, &a.format)?;
         for p in written {
@@ -192,20 +204,21 @@ fn run_diagnose(a: DiagnoseArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&d)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&d)?)?;
     } else {
-        print!("{}", crackrig::diagnose::text::summary(&d));
+        write!(out, "{}", crackrig::diagnose::text::summary(&d))?;
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Status::Success)
 }
 
 /// A file cut short is refused by default; say how to analyse what is there.
-fn incomplete_hint(e: crackrig::Error) -> anyhow::Error {
-    let text = e.to_string();
-    if text.contains("incomplete") {
-        anyhow::anyhow!("{text}; --allow-incomplete analyses its intact prefix")
-    } else {
-        e.into()
+fn incomplete_hint(e: Error) -> Error {
+    match e {
+        Error::Incomplete { path, problem } => Error::Incomplete {
+            path,
+            problem: format!("{problem}; --allow-incomplete analyses its intact prefix"),
+        },
+        other => other,
     }
 }
 
@@ -216,7 +229,10 @@ fn name_of(p: &Path) -> String {
     )
 }
 
-fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
+/// The files `score -o DIR` writes besides its plots.
+const SCORE_FILES: [&str; 4] = ["results.csv", "summary.csv", "by-crack.csv", "report.md"];
+
+fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
     let opts = options(&a.opts)?;
     let depth_ok = a.tol_depth_pp > 0.0 && a.tol_depth_pp.is_finite();
     let location_ok = a.tol_location_pct > 0.0 && a.tol_location_pct <= 100.0;
@@ -226,6 +242,11 @@ fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
             a.tol_depth_pp,
             a.tol_location_pct
         );
+    }
+    if let Some(dir) = &a.output {
+        let mut planned: Vec<PathBuf> = SCORE_FILES.iter().map(|f| dir.join(f)).collect();
+        planned.extend(crackrig::diagnose::plots::score_plot_paths(dir));
+        check_outputs(&planned, a.force)?;
     }
     let files = score::collect_files(&a.inputs)?;
     if files.is_empty() {
@@ -283,13 +304,12 @@ fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     let md = report.markdown(&title);
     match &a.output {
         Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                anyhow::anyhow!("cannot create output directory {}: {e}", dir.display())
-            })?;
-            crackrig::cli::write_csv(&dir.join("results.csv"), &report.files)?;
-            crackrig::cli::write_csv(&dir.join("summary.csv"), &report.by_noise)?;
-            crackrig::cli::write_csv(&dir.join("by-crack.csv"), &report.by_crack)?;
-            crackrig::cli::write_text(&dir.join("report.md"), &md)?;
+            create_output_dir("--output", dir)?;
+            let [results, summary, by_crack, report_md] = SCORE_FILES.map(|f| dir.join(f));
+            crackrig::cli::write_csv(&results, &report.files)?;
+            crackrig::cli::write_csv(&summary, &report.by_noise)?;
+            crackrig::cli::write_csv(&by_crack, &report.by_crack)?;
+            crackrig::cli::write_text(&report_md, &md)?;
             let plots = crackrig::diagnose::plots::score_plots(&report, dir)?;
             eprintln!(
                 "scored {} files into {} (results.csv, summary.csv, by-crack.csv, report.md, {})",
@@ -301,11 +321,11 @@ fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
                     .collect::<Vec<_>>()
                     .join(", ")
             );
-            print!("{md}");
+            write!(out, "{md}")?;
         }
-        None => print!("{md}"),
+        None => write!(out, "{md}")?,
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Status::Success)
 }
 
 fn score_one(
@@ -351,25 +371,27 @@ fn score_one(
     }
 }
 
-fn run_report(a: ReportArgs) -> anyhow::Result<ExitCode> {
-    std::fs::create_dir_all(&a.output).map_err(|e| {
-        anyhow::anyhow!("cannot create output directory {}: {e}", a.output.display())
-    })?;
+fn run_report(a: ReportArgs, out: &mut Printer) -> anyhow::Result<Status> {
+    check_outputs(
+        &crackrig::diagnose::report::plot_paths(&a.plot_dir, &a.format),
+        a.force,
+    )?;
     let opts = Options {
         allow_incomplete: a.allow_incomplete,
         keep_tilts: true,
         ..Options::default()
     };
     let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
+    create_output_dir("--plot-dir", &a.plot_dir)?;
     let written = crackrig::diagnose::report::report_plots(
         &d,
         &analysis,
-        &a.output,
+        &a.plot_dir,
         &a.format,
         a.orbit_speed_hz,
     )?;
     for p in written {
-        println!("{}", p.display());
+        writeln!(out, "{}", p.display())?;
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Status::Success)
 }

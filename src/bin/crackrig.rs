@@ -2,11 +2,14 @@
 //! datasets, recording info and replay. Parses arguments, then calls the
 //! library.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use crackrig::cli::{parse_range, write_csv};
+use crackrig::Error;
+use crackrig::cli::exit::{self, Status};
+use crackrig::cli::stdout::Printer;
+use crackrig::cli::{check_outputs, parse_range, write_csv};
 use crackrig::crack::{C45Convention, Crack, CrackModel};
 use crackrig::dynamics::{Rotor, Whirl};
 use crackrig::report::ModelReport;
@@ -50,13 +53,13 @@ enum Command {
 struct SimulateArgs {
     /// Scenario file (see scenarios/gfc-40pct-6mm-runup.toml for every key)
     scenario: PathBuf,
-    /// Output file [default: NAME.mcap with the scenario's name]
-    #[arg(short, long)]
+    /// Output file [default: NAME.mcap with the scenario's name]; replaced only with --force
+    #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Override a scenario value, e.g. --set crack.depth_pct=30 (repeatable)
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
-    /// Replace the output file if it exists
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
     #[arg(long)]
     force: bool,
     /// Print the run summary as JSON
@@ -67,9 +70,9 @@ struct SimulateArgs {
 #[derive(Args)]
 struct SweepArgs {
     /// Sweep file (see scenarios/noise-study.toml)
-    #[arg(conflicts_with = "verify")]
+    #[arg(conflicts_with = "verify", required_unless_present_any = ["verify", "merge"])]
     sweep: Option<PathBuf>,
-    /// Dataset directory
+    /// Dataset directory; a rerun resumes it, keeping the cases that are complete (no --force)
     #[arg(short, long, visible_alias = "out", required_unless_present = "verify")]
     output: Option<PathBuf>,
     /// Worker threads (0 = all cores)
@@ -188,12 +191,15 @@ struct CampbellArgs {
     /// Shaft speeds in Hz, start:stop:step (inclusive)
     #[arg(long, default_value = "0:200:1")]
     speeds_hz: String,
-    /// CSV output (one row per speed)
-    #[arg(short, long)]
+    /// CSV output (one row per speed); replaced only with --force
+    #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Plot (.png or .svg)
-    #[arg(long)]
+    /// Plot (.png or .svg, by the extension); replaced only with --force
+    #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -209,13 +215,17 @@ struct MapArgs {
     /// Locations L1 in % of the shaft length, start:stop:step
     #[arg(long, default_value = "0:100:1")]
     location_pct: String,
-    /// CSV output: depth_pct, location_pct, location_mm, resonance_2x_hz, peak_2x_rad, peak_2x_speed_hz
-    #[arg(short, long)]
+    /// CSV output: depth_pct, location_pct, location_mm, resonance_2x_hz, peak_2x_rad,
+    /// peak_2x_speed_hz; replaced only with --force
+    #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Plot (.png or .svg) of the 2X resonance speed contours; the peak 2X contours go to the same
-    /// name with "-peak" added (map.png -> map-peak.png)
-    #[arg(long)]
+    /// name with "-peak" added (map.png -> map-peak.png); both replaced only with --force
+    #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -231,41 +241,42 @@ struct LocusArgs {
     /// Depths in % of the diameter, start:stop:step
     #[arg(long, default_value = "10:60:1")]
     depth_pct: String,
-    /// CSV output: depth_pct, location_mm, location_pct, peak_2x_rad, peak_2x_speed_hz
-    #[arg(short, long)]
+    /// CSV output: depth_pct, location_mm, location_pct, peak_2x_rad, peak_2x_speed_hz; replaced
+    /// only with --force
+    #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Plot (.png or .svg) of the peak 2X tilt along the locus
-    #[arg(long)]
+    /// Plot (.png or .svg) of the peak 2X tilt along the locus; replaced only with --force
+    #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+    /// Replace output files that exist (without it, a command that would replace one writes nothing)
+    #[arg(long)]
+    force: bool,
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    let cli: Cli = exit::parse_args();
+    let mut out = Printer::stdout();
+    let result = run(cli, &mut out);
+    exit::finish(result, &mut out, "error: ")
 }
 
-fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+fn run(cli: Cli, out: &mut Printer) -> anyhow::Result<Status> {
     match cli.command {
-        Command::Model(a) => model(a)?,
-        Command::Campbell(a) => campbell(a)?,
-        Command::Map(a) => map(a)?,
-        Command::Locus(a) => locus(a)?,
-        Command::Simulate(a) => simulate(a)?,
-        Command::Sweep(a) => sweep(a)?,
-        Command::Info(a) => info(a)?,
+        Command::Model(a) => model(a, out)?,
+        Command::Campbell(a) => campbell(a, out)?,
+        Command::Map(a) => map(a, out)?,
+        Command::Locus(a) => locus(a, out)?,
+        Command::Simulate(a) => simulate(a, out)?,
+        Command::Sweep(a) => sweep(a, out)?,
+        Command::Info(a) => info(a, out)?,
         Command::Replay(a) => return replay(a),
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Status::Success)
 }
 
 /// Exits 130 after Ctrl-C (as shells report SIGINT), 0 otherwise, also when
 /// the consumer closed the pipe.
-fn replay(a: ReplayArgs) -> anyhow::Result<ExitCode> {
+fn replay(a: ReplayArgs) -> anyhow::Result<Status> {
     let opts = crackrig::replay::ReplayOptions {
         file: a.file,
         rate: a.rate,
@@ -285,37 +296,33 @@ fn replay(a: ReplayArgs) -> anyhow::Result<ExitCode> {
     };
     let report = crackrig::replay::run(&opts, &mut std::io::stderr())?;
     Ok(match report.ending {
-        crackrig::replay::Ending::Interrupted => ExitCode::from(130),
-        _ => ExitCode::SUCCESS,
+        crackrig::replay::Ending::Interrupted => Status::Interrupted,
+        _ => Status::Success,
     })
 }
 
-fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
+fn simulate(a: SimulateArgs, out: &mut Printer) -> anyhow::Result<()> {
     let overrides = a
         .set
         .iter()
         .map(|s| parse_override(s))
         .collect::<Result<Vec<_>, _>>()?;
     let scenario = Scenario::from_file(&a.scenario, &overrides)?;
-    let out = a
+    let path = a
         .output
         .unwrap_or_else(|| PathBuf::from(format!("{}.mcap", scenario.name)));
-    if out.exists() && !a.force {
-        anyhow::bail!(
-            "{} exists: choose another -o or pass --force to replace it",
-            out.display()
-        );
-    }
+    check_outputs(&[&path], a.force)?;
     let t0 = std::time::Instant::now();
-    let summary = crackrig::simulate::simulate(&scenario, &out, &Options { progress: true })?;
+    let summary = crackrig::simulate::simulate(&scenario, &path, &Options { progress: true })?;
     let wall = t0.elapsed().as_secs_f64();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&summary)?)?;
         return Ok(());
     }
-    println!(
+    writeln!(
+        out,
         "wrote {}: {:.1} s at {} Hz ({} samples, {} revolutions), {} messages, {:.1} MB in {:.2} s ({:.0}x real time)",
-        out.display(),
+        path.display(),
         summary.duration_s,
         scenario.daq.sample_rate,
         summary.samples,
@@ -324,38 +331,46 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
         summary.bytes as f64 / 1e6,
         wall,
         summary.duration_s / wall
-    );
+    )?;
     if summary.clipped_samples > 0 {
-        println!(
+        writeln!(
+            out,
             "{} samples clipped (a probe outside its linear range or the ADC range)",
             summary.clipped_samples
-        );
+        )?;
     }
     if let Some(n) = summary.unstable_from_hz {
-        println!(
+        writeln!(
+            out,
             "unstable from {n:.2} Hz on: recorded as asked (run.on_unstable = \"record\"), truth marks it"
-        );
+        )?;
     }
     if let Some(t) = summary.ended_early_s {
-        println!("the response left the probes' range at {t:.3} s: the run ends there");
+        writeln!(
+            out,
+            "the response left the probes' range at {t:.3} s: the run ends there"
+        )?;
     }
     Ok(())
 }
 
-fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+fn sweep(a: SweepArgs, out: &mut Printer) -> anyhow::Result<()> {
     if let Some(dir) = &a.verify {
         let v = dataset::verify::verify(dir)?;
         for p in &v.problems {
-            println!("{p}");
+            writeln!(out, "{p}")?;
         }
-        println!("{}", v.summary());
+        writeln!(out, "{}", v.summary())?;
         if !v.is_ok() {
-            anyhow::bail!(
-                "{} does not match its manifest: {} problem{} (listed above)",
-                dir.display(),
-                v.problems.len(),
-                if v.problems.len() == 1 { "" } else { "s" }
-            );
+            return Err(Error::Damaged {
+                path: dir.display().to_string(),
+                problem: format!(
+                    "does not match its manifest: {} problem{} (listed above)",
+                    v.problems.len(),
+                    if v.problems.len() == 1 { "" } else { "s" }
+                ),
+            }
+            .into());
         }
         return Ok(());
     }
@@ -364,10 +379,11 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     };
     if a.merge {
         let m = dataset::merge_manifests(output)?;
-        println!(
+        writeln!(
+            out,
             "merged {} shards ({} cases): wrote {} and {}",
             m.shards, m.cases, m.manifest, m.card
-        );
+        )?;
         return Ok(());
     }
     let Some(path) = &a.sweep else {
@@ -377,7 +393,8 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let shard = dataset::Shard::parse(&a.shard)?;
     let t0 = std::time::Instant::now();
     let s = dataset::run_sweep(&sweep, path, output, a.jobs, shard, true)?;
-    println!(
+    writeln!(
+        out,
         "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}{}",
         sweep.name,
         s.cases,
@@ -388,25 +405,28 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
         s.card
             .as_ref()
             .map_or(String::new(), |c| format!(", card {c}"))
-    );
+    )?;
     Ok(())
 }
 
-fn info(a: InfoArgs) -> anyhow::Result<()> {
+fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
     let i = crackrig::record::info(&a.file)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&i)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&i)?)?;
     } else {
-        print!("{}", i.text());
+        write!(out, "{}", i.text())?;
     }
     // The description of an incomplete file is useful (it may still be
     // being written), but a script must not take it for a complete one.
     if !i.complete {
-        anyhow::bail!(
-            "{} is incomplete ({}): the description above is of its intact prefix",
-            i.path,
-            i.problem.as_deref().unwrap_or("cut short")
-        );
+        return Err(Error::Incomplete {
+            path: i.path.clone(),
+            problem: format!(
+                "incomplete ({}): the description above is of its intact prefix",
+                i.problem.as_deref().unwrap_or("cut short")
+            ),
+        }
+        .into());
     }
     Ok(())
 }
@@ -419,16 +439,16 @@ fn rotor(a: &CrackArgs) -> anyhow::Result<Rotor> {
     Ok(Rotor::new(&rig, &crack)?)
 }
 
-fn model(a: ModelArgs) -> anyhow::Result<()> {
+fn model(a: ModelArgs, out: &mut Printer) -> anyhow::Result<()> {
     let rotor = rotor(&a.crack)?;
     let report = ModelReport::new(&rotor, a.speed_hz)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
         for w in &report.warnings {
             eprintln!("warning: {w}");
         }
     } else {
-        print!("{}", report.text());
+        write!(out, "{}", report.text())?;
     }
     Ok(())
 }
@@ -443,7 +463,8 @@ struct CampbellRow {
     stable: bool,
 }
 
-fn campbell(a: CampbellArgs) -> anyhow::Result<()> {
+fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
+    check_outputs(&outputs(&[&a.output, &a.plot]), a.force)?;
     let rotor = rotor(&a.crack)?;
     let speeds = parse_range("--speeds-hz", &a.speeds_hz)?;
     if let Some(bad) = speeds.iter().find(|s| **s < 0.0 || **s > 10_000.0) {
@@ -472,22 +493,30 @@ fn campbell(a: CampbellArgs) -> anyhow::Result<()> {
         })
         .collect();
     let res = rotor.resonance_2x_hz();
-    println!("2X resonance shaft speed: {res:.3} Hz (2n meets the first forward branch)");
+    writeln!(
+        out,
+        "2X resonance shaft speed: {res:.3} Hz (2n meets the first forward branch)"
+    )?;
     if let Some(first_unstable) = rows.iter().find(|r| !r.stable) {
-        println!(
+        writeln!(
+            out,
             "unstable with damping from about {:.1} Hz (rotating damping above the forward critical speed)",
             first_unstable.speed_hz
-        );
+        )?;
     }
     match &a.output {
         Some(path) => {
             write_csv(path, &rows)?;
-            println!("wrote {}", path.display());
+            writeln!(out, "wrote {}", path.display())?;
         }
         None if a.plot.is_none() => {
-            println!("speed_hz  forward_1_hz  backward_1_hz  forward_2_hz  backward_2_hz  stable");
+            writeln!(
+                out,
+                "speed_hz  forward_1_hz  backward_1_hz  forward_2_hz  backward_2_hz  stable"
+            )?;
             for r in &rows {
-                println!(
+                writeln!(
+                    out,
                     "{:8.2}  {:12.3}  {:13.3}  {:12.3}  {:13.3}  {}",
                     r.speed_hz,
                     r.forward_1_hz,
@@ -495,19 +524,21 @@ fn campbell(a: CampbellArgs) -> anyhow::Result<()> {
                     r.forward_2_hz,
                     r.backward_2_hz,
                     r.stable
-                );
+                )?;
             }
         }
         None => {}
     }
     if let Some(path) = &a.plot {
         figures::campbell(path, &rotor, &c)?;
-        println!("wrote {}", path.display());
+        writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())
 }
 
-fn map(a: MapArgs) -> anyhow::Result<()> {
+fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
+    let peak_plot = a.plot.as_deref().map(|p| figures::sibling(p, "-peak"));
+    check_outputs(&outputs(&[&a.output, &a.plot, &peak_plot]), a.force)?;
     let rig = rig_from_arg(&a.rig.rig)?;
     let model = CrackModel::parse(&a.crack)?;
     let conv = C45Convention::parse(&a.rig.c45)?;
@@ -523,7 +554,8 @@ fn map(a: MapArgs) -> anyhow::Result<()> {
         .collect();
     let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    println!(
+    writeln!(
+        out,
         "{} map: {} depths x {} locations in {:.1} ms; 2X resonance speed {:.2} to {:.2} Hz",
         model.name(),
         depths.len(),
@@ -531,40 +563,42 @@ fn map(a: MapArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64() * 1e3,
         lo,
         hi
-    );
+    )?;
     let skipped = m.points.len() - finite.len();
     if skipped > 0 {
-        println!(
+        writeln!(
+            out,
             "{skipped} grid points have no value (a notch must end on the shaft: L1 <= L - notch width)"
-        );
+        )?;
     }
     if let Some(path) = &a.output {
         write_csv(path, &m.points)?;
-        println!("wrote {}", path.display());
+        writeln!(out, "wrote {}", path.display())?;
     }
-    if let Some(path) = &a.plot {
-        let peak_path = figures::sibling(path, "-peak");
+    if let (Some(path), Some(peak_path)) = (&a.plot, &peak_plot) {
         figures::map_resonance(path, &rig, &m)?;
-        figures::map_peak(&peak_path, &rig, &m)?;
-        println!("wrote {} and {}", path.display(), peak_path.display());
+        figures::map_peak(peak_path, &rig, &m)?;
+        writeln!(out, "wrote {} and {}", path.display(), peak_path.display())?;
     }
     Ok(())
 }
 
-fn locus(a: LocusArgs) -> anyhow::Result<()> {
+fn locus(a: LocusArgs, out: &mut Printer) -> anyhow::Result<()> {
+    check_outputs(&outputs(&[&a.output, &a.plot]), a.force)?;
     let rig = rig_from_arg(&a.rig.rig)?;
     let model = CrackModel::parse(&a.crack)?;
     let conv = C45Convention::parse(&a.rig.c45)?;
     let depths = parse_range("--depth-pct", &a.depth_pct)?;
     let l = maps::locus(&rig, model, conv, a.resonance_hz, &depths)?;
-    println!(
+    writeln!(
+        out,
         "{} locus of the {:.3} Hz 2X resonance: {} points; this model reaches {:.2} to {:.2} Hz over these depths",
         model.name(),
         a.resonance_hz,
         l.points.len(),
         l.reachable_hz.0,
         l.reachable_hz.1
-    );
+    )?;
     if l.points.is_empty() {
         anyhow::bail!(
             "no crack of {} depth between {} and {} % gives a 2X resonance at {} Hz on the {} rig (reachable: {:.2} to {:.2} Hz)",
@@ -578,7 +612,8 @@ fn locus(a: LocusArgs) -> anyhow::Result<()> {
         );
     }
     if !l.unreachable_depths_pct.is_empty() {
-        println!(
+        writeln!(
+            out,
             "unreachable at {} of {} depths (shallower than {:.1} %: even at the support they do not lower the 2X resonance enough)",
             l.unreachable_depths_pct.len(),
             depths.len(),
@@ -586,27 +621,36 @@ fn locus(a: LocusArgs) -> anyhow::Result<()> {
                 .iter()
                 .map(|p| p.depth_pct)
                 .fold(f64::INFINITY, f64::min)
-        );
+        )?;
     }
     match &a.output {
         Some(path) => {
             write_csv(path, &l.points)?;
-            println!("wrote {}", path.display());
+            writeln!(out, "wrote {}", path.display())?;
         }
         None if a.plot.is_none() => {
-            println!("depth_pct  location_mm  location_pct  peak_2x_rad  peak_2x_speed_hz");
+            writeln!(
+                out,
+                "depth_pct  location_mm  location_pct  peak_2x_rad  peak_2x_speed_hz"
+            )?;
             for p in &l.points {
-                println!(
+                writeln!(
+                    out,
                     "{:9.2}  {:11.4}  {:12.3}  {:11.4e}  {:16.4}",
                     p.depth_pct, p.location_mm, p.location_pct, p.peak_2x_rad, p.peak_2x_speed_hz
-                );
+                )?;
             }
         }
         None => {}
     }
     if let Some(path) = &a.plot {
         figures::locus(path, &rig, &[&l])?;
-        println!("wrote {}", path.display());
+        writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())
+}
+
+/// The output paths a command was given.
+fn outputs<'a>(given: &[&'a Option<PathBuf>]) -> Vec<&'a Path> {
+    given.iter().filter_map(|p| p.as_deref()).collect()
 }

@@ -2,7 +2,7 @@
 //! curve with the model's curve for the estimate (amplitude and phase), the
 //! contour map of the 2X resonance speed with the candidates, the estimate
 //! and the truth marked, and accuracy against noise on a log axis with the
-//! paper's 0.5e-4 rad marked. `crackdiag diagnose --plot` also writes the
+//! paper's 0.5e-4 rad marked. `crackdiag diagnose --plot-dir` also writes the
 //! vibration plots of [`super::report`].
 
 use std::path::{Path, PathBuf};
@@ -33,6 +33,28 @@ fn stem(d: &Diagnosis) -> String {
     Path::new(&d.file)
         .file_name()
         .map_or_else(|| d.file.clone(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The diagnosis figures' own stems (the vibration plots come on top).
+const DIAGNOSIS_PLOTS: [&str; 3] = ["bode-2x-fit", "bode-2x-phase-fit", "map-candidates"];
+
+/// The score report's figures.
+const SCORE_PLOTS: [&str; 2] = ["accuracy.png", "error.png"];
+
+/// Every file [`diagnosis_plots`] may write into `dir`, for the overwrite
+/// check before work starts ([`crate::cli::check_outputs`]).
+pub fn diagnosis_plot_paths(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let mut paths: Vec<PathBuf> = DIAGNOSIS_PLOTS
+        .iter()
+        .map(|stem| dir.join(format!("{stem}.{ext}")))
+        .collect();
+    paths.extend(super::report::plot_paths(dir, ext));
+    paths
+}
+
+/// Every file [`score_plots`] may write into `dir`.
+pub fn score_plot_paths(dir: &Path) -> Vec<PathBuf> {
+    SCORE_PLOTS.iter().map(|name| dir.join(name)).collect()
 }
 
 /// Writes the diagnosis figures (and the vibration plots) into `dir`.
@@ -129,7 +151,7 @@ pub fn diagnosis_plots(
     if let Some(f) = d.measured.resonance_2x_hz {
         vlines.push((f, format!("measured peak {f:.3} Hz")));
     }
-    let p = dir.join(format!("bode-2x-fit.{ext}"));
+    let p = dir.join(format!("{}.{ext}", DIAGNOSIS_PLOTS[0]));
     draw(&p, |path| {
         plot::line_chart(
             path,
@@ -145,7 +167,7 @@ pub fn diagnosis_plots(
         )
     })?;
     out.push(p);
-    let p = dir.join(format!("bode-2x-phase-fit.{ext}"));
+    let p = dir.join(format!("{}.{ext}", DIAGNOSIS_PLOTS[1]));
     draw(&p, |path| {
         plot::line_chart(
             path,
@@ -263,7 +285,7 @@ fn map_plot(
             rig.shaft_length * 1e3 / 100.0,
         )),
     };
-    let p = dir.join(format!("map-candidates.{ext}"));
+    let p = dir.join(format!("{}.{ext}", DIAGNOSIS_PLOTS[2]));
     draw(&p, |path| plot::contour_chart(path, &chart))?;
     Ok(p)
 }
@@ -347,7 +369,7 @@ pub fn score_plots(r: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
     }
     share.push(detect);
     let vline = vec![(PAPER_RESOLUTION_RAD, "paper: 0.5e-4 rad".to_string())];
-    let p = dir.join("accuracy.png");
+    let p = dir.join(SCORE_PLOTS[0]);
     draw(&p, |path| {
         plot::line_chart(
             path,
@@ -367,7 +389,14 @@ pub fn score_plots(r: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
     })?;
     out.push(p);
     mae_d.extend(mae_l);
-    let p = dir.join("error.png");
+    // Errors that are all zero or missing (no estimates) have no point on a
+    // log axis: the plot is left out rather than failing a report whose
+    // other files are written.
+    let drawable = |s: &Series| s.points.iter().any(|&(x, y)| positive(x) && positive(y));
+    if !mae_d.iter().any(drawable) {
+        return Ok(out);
+    }
+    let p = dir.join(SCORE_PLOTS[1]);
     draw(&p, |path| {
         plot::line_chart(
             path,

@@ -1,5 +1,5 @@
 //! The vibration plots of one recording (`crackdiag report`, and the same
-//! set from `crackdiag diagnose --plot`): what a vibration engineer looks at
+//! set from `crackdiag diagnose --plot-dir`): what a vibration engineer looks at
 //! first, all from the probe signals (never the truth).
 //!
 //! - `bode.EXT`: 1X and 2X against shaft speed, amplitude [rad, log axis]
@@ -171,6 +171,19 @@ fn file_name(d: &Diagnosis) -> String {
         .map_or_else(|| d.file.clone(), |n| n.to_string_lossy().into_owned())
 }
 
+/// The stems of the files [`report_plots`] writes.
+const PLOTS: [&str; 5] = ["bode", "polar-2x", "orbit", "cascade", "full-spectrum"];
+
+/// Every file [`report_plots`] may write into `out_dir` (the orbit, cascade
+/// and full spectrum only with the tilt series): what a command checks
+/// before it starts work ([`crate::cli::check_outputs`]).
+pub fn plot_paths(out_dir: &Path, format: &str) -> Vec<PathBuf> {
+    PLOTS
+        .iter()
+        .map(|stem| out_dir.join(format!("{stem}.{format}")))
+        .collect()
+}
+
 /// Writes the vibration plots of `a` into `out_dir` as `format` (`png` or
 /// `svg`) and returns their paths. The orbit and spectra are taken at
 /// `orbit_speed_hz`, by default at the apparent 2X peak (or, with no 2X
@@ -206,7 +219,10 @@ pub fn report_plots(
     let speed = orbit_speed_hz
         .or(peak)
         .unwrap_or(0.5 * (a.profile.min_hz + a.profile.max_hz));
-    let path = |stem: &str| out_dir.join(format!("{stem}.{format}"));
+    let path = |stem: &str| {
+        debug_assert!(PLOTS.contains(&stem), "{stem} is not listed in PLOTS");
+        out_dir.join(format!("{stem}.{format}"))
+    };
 
     let mut jobs: Vec<(PathBuf, Chart)> = vec![
         (

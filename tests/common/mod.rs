@@ -1,0 +1,158 @@
+//! Runners for the built binaries, shared by the integration tests: a run
+//! with a deadline (a hang fails the test instead of stalling it), checks
+//! of how a run ended (never a panic; a failure with the documented exit
+//! status and an `error: ` line), and a run whose stdout reader is gone
+//! before the first write, as under `| head` (the pipe's read end is
+//! closed before the child starts, so every write meets a closed pipe,
+//! whatever the timing).
+//!
+//! Each test crate uses part of this module.
+#![allow(dead_code)]
+
+use std::io::Read;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+pub const CRACKRIG: &str = env!("CARGO_BIN_EXE_crackrig");
+pub const CRACKDIAG: &str = env!("CARGO_BIN_EXE_crackdiag");
+
+/// Longest any single run may take before it counts as a hang. A run here
+/// takes milliseconds to a second; a loaded CI machine is given 20x.
+pub const DEADLINE: Duration = Duration::from_secs(30);
+
+/// The exit statuses of README.md ("Exit status").
+pub const FAILURE: i32 = 1;
+pub const USAGE: i32 = 2;
+pub const DAMAGED: i32 = 3;
+
+/// What a finished run left.
+pub struct Run {
+    pub status: ExitStatus,
+    pub stdout: Vec<u8>,
+    pub stderr: String,
+}
+
+impl Run {
+    pub fn code(&self) -> Option<i32> {
+        self.status.code()
+    }
+
+    /// Asserts the run failed with exit status `code` and an `error: ...`
+    /// line, without a panic; gives stderr.
+    pub fn failed_with(&self, code: i32, what: &str) -> &str {
+        self.no_panic(what);
+        assert_eq!(
+            self.code(),
+            Some(code),
+            "{what}: expected exit {code}, got {:?}; stderr: {}",
+            self.status,
+            self.stderr
+        );
+        assert!(self.stderr.contains("error: "), "{what}: {}", self.stderr);
+        &self.stderr
+    }
+
+    /// Asserts the run succeeded; gives stdout.
+    pub fn succeeded(&self, what: &str) -> String {
+        self.no_panic(what);
+        assert!(
+            self.status.success(),
+            "{what}: {:?}; stderr: {}",
+            self.status,
+            self.stderr
+        );
+        self.stdout_text()
+    }
+
+    pub fn no_panic(&self, what: &str) {
+        assert!(
+            !self.stderr.contains("panicked at") && self.code() != Some(101),
+            "{what}: panicked: {}",
+            self.stderr
+        );
+    }
+
+    pub fn stdout_text(&self) -> String {
+        String::from_utf8_lossy(&self.stdout).into_owned()
+    }
+}
+
+/// Spawns `cmd` with piped output and no stdin.
+pub fn spawn(cmd: &mut Command) -> Child {
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{cmd:?}: {e}"))
+}
+
+/// Waits for `child` with a deadline, reading its output meanwhile; kills
+/// it and fails the test if it hangs. A child spawned without a stdout
+/// pipe leaves `stdout` empty.
+pub fn finish(mut child: Child, what: &str, deadline: Duration) -> Run {
+    let out = child.stdout.take().map(|mut out| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = out.read_to_end(&mut v);
+            v
+        })
+    });
+    let mut err = child.stderr.take().expect("piped stderr");
+    let err = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = err.read_to_end(&mut v);
+        String::from_utf8_lossy(&v).into_owned()
+    });
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what}: still running after {deadline:?} (a hang)");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    Run {
+        status,
+        stdout: out.map_or_else(Vec::new, |o| o.join().unwrap()),
+        stderr: err.join().unwrap(),
+    }
+}
+
+/// Runs `bin` with `args` to the end.
+pub fn run(bin: &str, args: &[&str]) -> Run {
+    let what = format!("{bin} {}", args.join(" "));
+    finish(spawn(Command::new(bin).args(args)), &what, DEADLINE)
+}
+
+pub fn crackrig(args: &[&str]) -> Run {
+    run(CRACKRIG, args)
+}
+
+pub fn crackdiag(args: &[&str]) -> Run {
+    run(CRACKDIAG, args)
+}
+
+/// Runs `bin` with `args` and a stdout whose reader has already gone.
+pub fn with_closed_stdout(bin: &str, args: &[&str]) -> Run {
+    // The write end of a pipe whose only reader, the stdin of a process
+    // that has ended, is closed (std::io::pipe would need Rust 1.87).
+    let mut reader = Command::new("true")
+        .stdin(Stdio::piped())
+        .spawn()
+        .expect("true");
+    let writer = reader.stdin.take().expect("piped stdin");
+    reader.wait().unwrap();
+    let what = format!("{bin} {} | (closed)", args.join(" "));
+    let child = Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+    finish(child, &what, DEADLINE)
+}
