@@ -383,7 +383,7 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
         serde_json::to_string_pretty(&truth_doc).map_err(|e| Error::Model(e.to_string()))?;
     w.attachment("scenario.toml", "application/toml", s.text.as_bytes())?;
     w.attachment(
-        "scenario-effective.toml",
+        crate::record::ATTACHMENT_EFFECTIVE,
         "application/toml",
         s.to_toml().as_bytes(),
     )?;

@@ -171,6 +171,16 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
     ]);
     // A shard cannot write the card: it lacks the other shards' hashes.
     assert!(!sharded.join("DATASET.md").exists());
+    // A damaged recording of shard 1 is rewritten by a rerun of shard 1,
+    // checked against that shard's manifest.
+    let victim = sharded.join(&files[2].0);
+    flip(&victim, files[2].1.len() / 2);
+    let (out, notes) = sweep_with_notes("fixtures/tiny-sweep.toml", &sharded, &["--shard", "1/2"]);
+    assert!(
+        out.contains("2 cases (1 written, 1 already complete)"),
+        "{out}"
+    );
+    assert!(notes.contains(&files[2].0), "{notes}");
     crackrig(&["sweep", "--merge", "-o", s]);
     let merged: Vec<_> = contents(&sharded)
         .into_iter()
@@ -375,4 +385,144 @@ fn verify_finds_changed_missing_and_unlisted_recordings() {
         root.path().join("nope").to_str().unwrap(),
     ]);
     assert!(e.contains("nope") && e.contains("no such directory"), "{e}");
+}
+
+/// Flips one bit of the file at byte `at`.
+fn flip(path: &Path, at: usize) {
+    let mut b = std::fs::read(path).unwrap();
+    b[at] ^= 0x01;
+    std::fs::write(path, b).unwrap();
+}
+
+/// Byte offset of the middle of the first top-level record with `opcode`
+/// (MCAP framing: opcode u8 and length u64 LE after the 8-byte magic).
+fn middle_of_record(path: &Path, opcode: u8) -> usize {
+    let b = std::fs::read(path).unwrap();
+    let mut at = 8;
+    loop {
+        let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+        if b[at] == opcode {
+            return at + 9 + len / 2;
+        }
+        assert!(b[at] != 0x02, "no record {opcode:#x} in {}", path.display());
+        at += 9 + len;
+    }
+}
+
+/// The recordings of a dataset directory, sorted.
+fn recordings(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".mcap"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Runs the sweep and gives (stdout, stderr).
+fn sweep_with_notes(sweep: &str, dir: &Path, extra: &[&str]) -> (String, String) {
+    let mut args = vec!["sweep", sweep, "--out", dir.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    );
+    assert!(out.status.success(), "{args:?}: {stderr}");
+    (stdout, stderr)
+}
+
+const MESSAGE_INDEX: u8 = 0x07;
+const CHUNK: u8 = 0x06;
+
+#[test]
+fn a_resumed_sweep_rewrites_damaged_recordings_instead_of_rehashing_them() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("d");
+    sweep_into(&dir, &[]);
+    let original = contents(&dir);
+    let files = recordings(&dir);
+    let sweep = "fixtures/tiny-sweep.toml";
+
+    // With the manifest there: one bit flipped in the middle of a recording.
+    let victim = dir.join(&files[0]);
+    let len = std::fs::metadata(&victim).unwrap().len() as usize;
+    flip(&victim, len / 2);
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("1 written, 3 already complete"), "{out}");
+    assert!(
+        notes.contains(&files[0]) && notes.contains("did not verify"),
+        "{notes}"
+    );
+    assert!(
+        original == contents(&dir),
+        "the rewritten recording, manifest.csv or DATASET.md differs from the original"
+    );
+    crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
+
+    // An intact recording of another case under this case's name.
+    std::fs::copy(dir.join(&files[1]), dir.join(&files[2])).unwrap();
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("1 written, 3 already complete"), "{out}");
+    assert!(notes.contains("another scenario"), "{notes}");
+    assert!(original == contents(&dir));
+
+    // An intact recording whose hash is not the manifest's.
+    let manifest = dir.join("manifest.csv");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let good = sha256_hex(&std::fs::read(dir.join(&files[3])).unwrap());
+    std::fs::write(&manifest, text.replace(&good, &"0".repeat(64))).unwrap();
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("1 written, 3 already complete"), "{out}");
+    assert!(notes.contains("is not the 0000"), "{notes}");
+    assert!(original == contents(&dir));
+
+    // Killed before its manifest was written: nothing to compare a hash
+    // with, so every kept file must pass a full CRC check. A flipped byte in
+    // a message index lies outside every chunk (no chunk CRC covers it).
+    std::fs::remove_file(&manifest).unwrap();
+    std::fs::remove_file(dir.join("DATASET.md")).unwrap();
+    let (a, b) = (dir.join(&files[1]), dir.join(&files[3]));
+    flip(&a, middle_of_record(&a, MESSAGE_INDEX));
+    flip(&b, middle_of_record(&b, CHUNK));
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("2 written, 2 already complete"), "{out}");
+    assert!(
+        notes.contains(&files[1]) && notes.contains(&files[3]),
+        "{notes}"
+    );
+    assert!(original == contents(&dir));
+    crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
+}
+
+#[test]
+fn a_sweep_over_another_base_rewrites_every_case_with_the_same_id() {
+    // The same case ids, but another imbalance in the base: the files from
+    // the first sweep are intact, but they are not this sweep's.
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("d");
+    sweep_into(&dir, &[]);
+    let before = contents(&dir);
+    let other = root.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::copy("fixtures/tiny-sweep.toml", other.join("tiny-sweep.toml")).unwrap();
+    let base = std::fs::read_to_string("fixtures/tiny-gfc.toml").unwrap();
+    let changed = base.replace(
+        "mass_eccentricity_kg_m = 1e-5",
+        "mass_eccentricity_kg_m = 2e-5",
+    );
+    assert_ne!(base, changed);
+    std::fs::write(other.join("tiny-gfc.toml"), changed).unwrap();
+    let (out, _) = sweep_with_notes(other.join("tiny-sweep.toml").to_str().unwrap(), &dir, &[]);
+    assert!(out.contains("4 written, 0 already complete"), "{out}");
+    let after = contents(&dir);
+    for f in recordings(&dir) {
+        let of = |v: &[(String, Vec<u8>)]| v.iter().find(|x| x.0 == f).unwrap().1.clone();
+        assert!(
+            of(&before) != of(&after),
+            "{f} was kept from the other sweep"
+        );
+    }
+    crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
 }

@@ -377,6 +377,14 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let shard = dataset::Shard::parse(&a.shard)?;
     let t0 = std::time::Instant::now();
     let s = dataset::run_sweep(&sweep, path, output, a.jobs, shard, true)?;
+    if let Some(note) = &s.manifest_note {
+        eprintln!(
+            "note: the existing manifest was not usable ({note}); kept files were checked without it"
+        );
+    }
+    for r in &s.replaced {
+        eprintln!("note: {} did not verify ({}): written again", r.file, r.why);
+    }
     println!(
         "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}{}",
         sweep.name,

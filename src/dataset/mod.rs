@@ -1,9 +1,11 @@
 //! Datasets: a sweep written as one recording per case, in parallel across
 //! cores, plus `manifest.csv` (case id, file, its sha256, seed, the truth and
 //! one column per factor) and the dataset card `DATASET.md` ([`card`]);
-//! [`verify`] checks a dataset against its manifest later. A case whose file
-//! exists and opens as a complete recording is skipped but still hashed, so
-//! rerunning an interrupted sweep completes it. `--shard K/N` takes the cases
+//! [`verify`] checks a dataset against its manifest later. A rerun keeps a
+//! case's file only if it verifies ([`resume`]: every CRC holds, it is this
+//! case's scenario, and its hash is the one the existing manifest lists) and
+//! rewrites any other, so rerunning an interrupted or damaged sweep
+//! completes it with the original bytes. `--shard K/N` takes the cases
 //! with `index % N == K - 1`, so N machines under any batch scheduler write
 //! disjoint parts, each with `manifest-K-of-N.csv` and
 //! `manifest-K-of-N.card.json`; `--merge` joins them into `manifest.csv` and
@@ -12,6 +14,7 @@
 //! changes a byte of the dataset.
 
 pub mod card;
+mod resume;
 pub mod verify;
 
 use std::path::{Path, PathBuf};
@@ -22,7 +25,6 @@ use serde::Serialize;
 
 use crate::cli::write_atomically;
 use crate::error::{Error, Result};
-use crate::record::Recording;
 use crate::scenario::{Case, Sweep};
 use crate::simulate::{Options, simulate, truth};
 
@@ -147,16 +149,33 @@ impl Row {
 #[derive(Debug, Clone, Serialize)]
 pub struct SweepSummary {
     pub cases: usize,
+    /// Cases simulated, `replaced` included.
     pub written: u64,
+    /// Cases whose file was kept because it verified.
     pub skipped: u64,
+    /// Files that were there but did not verify, so were written again.
+    pub replaced: Vec<Replaced>,
+    /// Why the existing manifest could not be read, if it could not (every
+    /// kept file was then checked without it).
+    pub manifest_note: Option<String>,
     pub manifest: String,
     /// The dataset card, written by an unsharded run only (a shard cannot
     /// know the other shards' hashes; `--merge` writes it).
     pub card: Option<String>,
 }
 
-fn is_complete(path: &Path) -> bool {
-    Recording::open(path).is_ok_and(|r| r.is_complete())
+/// A file a rerun found under a case's name and wrote again.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replaced {
+    pub file: String,
+    /// Why it did not verify.
+    pub why: String,
+}
+
+/// Hex SHA-256 of bytes in memory.
+pub fn sha256_bytes(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    hex(&sha2::Sha256::digest(bytes))
 }
 
 /// Hex SHA-256 of a file's bytes, read in blocks so that a large recording
@@ -218,7 +237,10 @@ pub fn run_sweep(
     } else {
         indicatif::ProgressBar::hidden()
     };
+    let manifest = dir.join(shard.manifest_name());
+    let (listed, manifest_note) = resume::listed_hashes(&manifest);
     let (written, skipped) = (AtomicU64::new(0), AtomicU64::new(0));
+    let replaced = std::sync::Mutex::new(Vec::new());
     let rows: Vec<Result<Row>> = pool.install(|| {
         cases
             .par_iter()
@@ -226,16 +248,26 @@ pub fn run_sweep(
                 let scenario = sweep.scenario(case)?;
                 let file = format!("{}.mcap", case.id);
                 let path = dir.join(&file);
-                if is_complete(&path) {
-                    skipped.fetch_add(1, Ordering::Relaxed);
-                } else {
-                    simulate(&scenario, &path, &Options { progress: false })
-                        .map_err(|e| Error::Model(format!("case {}: {e}", case.id)))?;
-                    written.fetch_add(1, Ordering::Relaxed);
-                }
-                // Hashed from the file on disk either way, so a resumed
-                // case gets the hash of the bytes that are really there.
-                let sha256 = sha256_file(&path)?;
+                let sha256 =
+                    match resume::kept(&path, &scenario, listed.get(&file).map(String::as_str)) {
+                        resume::Kept::Keep { sha256 } => {
+                            skipped.fetch_add(1, Ordering::Relaxed);
+                            sha256
+                        }
+                        other => {
+                            if let resume::Kept::Damaged { why } = other {
+                                let mut r = replaced.lock().unwrap_or_else(|e| e.into_inner());
+                                r.push(Replaced {
+                                    file: file.clone(),
+                                    why,
+                                });
+                            }
+                            simulate(&scenario, &path, &Options { progress: false })
+                                .map_err(|e| Error::Model(format!("case {}: {e}", case.id)))?;
+                            written.fetch_add(1, Ordering::Relaxed);
+                            resume::written(&path, &scenario)?
+                        }
+                    };
                 bar.inc(1);
                 let t = truth(&scenario)?;
                 Ok(Row {
@@ -262,7 +294,6 @@ pub fn run_sweep(
     });
     bar.finish_and_clear();
     let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
-    let manifest = dir.join(shard.manifest_name());
     write_manifest(&manifest, sweep, &rows)?;
     let card = if shard.count == 1 {
         let path = dir.join(CARD);
@@ -276,6 +307,12 @@ pub fn run_sweep(
         cases: cases.len(),
         written: written.into_inner(),
         skipped: skipped.into_inner(),
+        replaced: {
+            let mut r = replaced.into_inner().unwrap_or_else(|e| e.into_inner());
+            r.sort_by(|a, b| a.file.cmp(&b.file));
+            r
+        },
+        manifest_note,
         manifest: manifest.display().to_string(),
         card,
     })

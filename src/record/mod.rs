@@ -21,6 +21,7 @@
 //! | `/truth/crack`     | [`TruthCrack`](proto::TruthCrack)     | the true crack (scoring)      |
 
 pub mod info;
+pub mod intact;
 pub mod reader;
 pub mod writer;
 
@@ -114,6 +115,9 @@ pub const FILE_DESCRIPTOR_SET: &[u8] =
 
 /// Name of the attachment holding the exact scenario file of the run.
 pub const ATTACHMENT_SCENARIO: &str = "scenario.toml";
+/// Name of the attachment holding the run's scenario after its overrides,
+/// with every default written out ([`crate::scenario::Scenario::to_toml`]).
+pub const ATTACHMENT_EFFECTIVE: &str = "scenario-effective.toml";
 /// Name of the attachment holding the truth document of the run.
 pub const ATTACHMENT_TRUTH: &str = "truth.json";
 
