@@ -94,8 +94,8 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
     let reference = contents(&one);
     assert_eq!(
         reference.len(),
-        6,
-        "four recordings, the manifest and the card"
+        8,
+        "four recordings, the manifest, the card, the sweep file and its base"
     );
     assert!(
         reference == contents(&two),
@@ -181,6 +181,10 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
         "{out}"
     );
     assert!(notes.contains(&files[2].0), "{notes}");
+    // Shards run elsewhere may send only their recordings and manifests:
+    // the merge writes the sweep file and base from the shards' specs.
+    std::fs::remove_file(sharded.join("sweep.toml")).unwrap();
+    std::fs::remove_file(sharded.join("tiny-gfc.toml")).unwrap();
     crackrig(&["sweep", "--merge", "-o", s]);
     let merged: Vec<_> = contents(&sharded)
         .into_iter()
@@ -219,8 +223,8 @@ fn card_lists_every_factor_level_and_hash() {
         crackrig::scenario::Sweep::from_file(Path::new("fixtures/tiny-sweep.toml")).unwrap();
     assert!(card.starts_with("# Dataset `tiny-sweep`\n"), "{card}");
     assert!(card.contains(&format!("crackrig {}", env!("CARGO_PKG_VERSION"))));
-    assert!(card.contains("crackrig sweep fixtures/tiny-sweep.toml --out DIR"));
-    assert!(card.contains("`fixtures/tiny-gfc.toml`"));
+    assert!(card.contains("crackrig sweep sweep.toml --out DIR"));
+    assert!(card.contains("| base scenario | `tiny-gfc.toml` |"));
     // Nothing tied to this machine or this run.
     let here = std::env::current_dir().unwrap();
     for tied in [dir.to_str().unwrap(), here.to_str().unwrap()] {
@@ -263,13 +267,9 @@ fn card_lists_every_factor_level_and_hash() {
                 .then(|| (file.to_string(), hash.to_string()))
         })
         .collect();
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".mcap"))
-        .collect();
-    files.sort();
+    let mut files = recordings(dir);
     assert_eq!(files.len(), 4);
+    files.extend(["sweep.toml", "tiny-gfc.toml", "manifest.csv"].map(String::from));
     assert_eq!(
         listed.iter().map(|l| l.0.clone()).collect::<Vec<_>>(),
         files
@@ -282,6 +282,9 @@ fn card_lists_every_factor_level_and_hash() {
     for (file, hash) in &listed {
         let actual = sha256_hex(&std::fs::read(dir.join(file)).unwrap());
         assert_eq!(*hash, actual, "{file}");
+        if !file.ends_with(".mcap") {
+            continue;
+        }
         let row = rows.iter().find(|r| &r[file_col] == file).unwrap();
         assert_eq!(&row[sha_col], hash, "{file} in manifest.csv");
     }
@@ -329,9 +332,50 @@ fn verify_finds_changed_missing_and_unlisted_recordings() {
     sweep_into(dir, &[]);
     let out = crackrig(&["sweep", "--verify", d]);
     assert!(
-        out.contains("4 of 4 listed recordings match manifest.csv; no unlisted recordings"),
+        out.contains(
+            "4 of 4 listed recordings match manifest.csv, 3 of 3 other files (sweep.toml, \
+             tiny-gfc.toml, manifest.csv) match DATASET.md; no unlisted recordings"
+        ),
         "{out}"
     );
+
+    // A changed copy of the sweep file, base scenario or manifest.
+    for other in ["sweep.toml", "tiny-gfc.toml", "manifest.csv"] {
+        let path = dir.join(other);
+        let good = std::fs::read(&path).unwrap();
+        let mut bad = good.clone();
+        bad.extend_from_slice(b"\n");
+        std::fs::write(&path, &bad).unwrap();
+        let e = crackrig_fails(&["sweep", "--verify", d]);
+        assert!(
+            e.lines().any(|l| l.starts_with("mismatch")
+                && l.contains(other)
+                && l.contains(&sha256_hex(&bad))
+                && l.ends_with("in DATASET.md")),
+            "{other}: {e}"
+        );
+        std::fs::write(&path, &good).unwrap();
+    }
+    // A card whose hash of a recording is not the manifest's.
+    let card_path = dir.join("DATASET.md");
+    let card = std::fs::read_to_string(&card_path).unwrap();
+    let first = sha256_hex(&std::fs::read(dir.join("c0000-depth20-noise0-r0.mcap")).unwrap());
+    std::fs::write(&card_path, card.replace(&first, &"1".repeat(64))).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("card") && l.contains("c0000-depth20-noise0-r0.mcap")),
+        "{e}"
+    );
+    std::fs::remove_file(&card_path).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("missing") && l.contains("DATASET.md")),
+        "{e}"
+    );
+    std::fs::write(&card_path, card).unwrap();
+    crackrig(&["sweep", "--verify", d]);
 
     let victim = "c0001-depth20-noise1e-5-r0.mcap";
     let path = dir.join(victim);
@@ -351,7 +395,10 @@ fn verify_finds_changed_missing_and_unlisted_recordings() {
         line.contains(&sha256_hex(&good)) && line.contains(&sha256_hex(&bad)),
         "both hashes: {line}"
     );
-    assert!(e.contains("does not match its manifest: 1 problem"), "{e}");
+    assert!(
+        e.contains("does not match its manifest and card: 1 problem"),
+        "{e}"
+    );
     std::fs::write(&path, &good).unwrap();
     crackrig(&["sweep", "--verify", d]);
 
@@ -525,4 +572,112 @@ fn a_sweep_over_another_base_rewrites_every_case_with_the_same_id() {
         );
     }
     crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
+}
+
+/// The command the card gives to regenerate its dataset, with `DIR` as `out`.
+fn cards_command(card: &str, out: &Path) -> Vec<String> {
+    let (_, rest) = card
+        .split_once("Regenerate the dataset")
+        .expect("the card says how to regenerate it");
+    let line = rest
+        .split("```sh\n")
+        .nth(1)
+        .and_then(|b| b.lines().next())
+        .unwrap()
+        .to_string();
+    let words: Vec<String> = line.split_whitespace().map(String::from).collect();
+    assert_eq!(words[0], "crackrig", "{line}");
+    words[1..]
+        .iter()
+        .map(|w| {
+            if w == "DIR" {
+                out.to_str().unwrap().to_string()
+            } else {
+                w.clone()
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn the_cards_command_regenerates_the_dataset_from_the_dataset_alone() {
+    let root = tempfile::tempdir().unwrap();
+    // A sweep whose base is named by an absolute path, somewhere else: the
+    // dataset's copy must name its own copy of the base instead.
+    let elsewhere = root.path().join("elsewhere");
+    std::fs::create_dir(&elsewhere).unwrap();
+    let base = std::fs::canonicalize("fixtures/tiny-gfc.toml").unwrap();
+    let text = std::fs::read_to_string("fixtures/tiny-sweep.toml")
+        .unwrap()
+        .replace(
+            "base = \"tiny-gfc.toml\"",
+            &format!("base = {:?}", base.to_str().unwrap()),
+        );
+    let sweep = elsewhere.join("study.toml");
+    std::fs::write(&sweep, &text).unwrap();
+
+    for (name, sweep) in [
+        ("plain", Path::new("fixtures/tiny-sweep.toml")),
+        ("absolute", sweep.as_path()),
+    ] {
+        let made = root.path().join(format!("{name}-made"));
+        crackrig(&[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            made.to_str().unwrap(),
+        ]);
+        let original = contents(&made);
+        let copy = |file: &str| {
+            std::fs::read_to_string(made.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
+        };
+        assert_eq!(
+            copy("tiny-gfc.toml"),
+            std::fs::read_to_string("fixtures/tiny-gfc.toml").unwrap()
+        );
+        let sweep_copy = copy("sweep.toml");
+        if name == "plain" {
+            assert_eq!(
+                sweep_copy,
+                std::fs::read_to_string("fixtures/tiny-sweep.toml").unwrap(),
+                "a sweep whose base is beside it is copied byte for byte"
+            );
+        } else {
+            assert!(
+                sweep_copy.contains("base = \"tiny-gfc.toml\""),
+                "{sweep_copy}"
+            );
+            assert_eq!(
+                sweep_copy.replace("base = \"tiny-gfc.toml\"", ""),
+                text.replace(&format!("base = {:?}", base.to_str().unwrap()), ""),
+                "only the base is rewritten"
+            );
+        }
+
+        // Only the dataset directory, moved elsewhere, and the card's
+        // command run inside it.
+        let alone = root.path().join(format!("{name}-alone"));
+        std::fs::create_dir(&alone).unwrap();
+        for (file, bytes) in &original {
+            std::fs::write(alone.join(file), bytes).unwrap();
+        }
+        let regen = root.path().join(format!("{name}-regenerated"));
+        let args = cards_command(&copy("DATASET.md"), &regen);
+        let out = Command::new(env!("CARGO_BIN_EXE_crackrig"))
+            .args(&args)
+            .current_dir(&alone)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?} in {}: {}",
+            alone.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            original == contents(&regen),
+            "{name}: the card's command gives other bytes than the original sweep"
+        );
+        crackrig(&["sweep", "--verify", regen.to_str().unwrap()]);
+    }
 }

@@ -351,7 +351,7 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
         println!("{}", v.summary());
         if !v.is_ok() {
             anyhow::bail!(
-                "{} does not match its manifest: {} problem{} (listed above)",
+                "{} does not match its manifest and card: {} problem{} (listed above)",
                 dir.display(),
                 v.problems.len(),
                 if v.problems.len() == 1 { "" } else { "s" }
@@ -376,7 +376,7 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let sweep = Sweep::from_file(path)?;
     let shard = dataset::Shard::parse(&a.shard)?;
     let t0 = std::time::Instant::now();
-    let s = dataset::run_sweep(&sweep, path, output, a.jobs, shard, true)?;
+    let s = dataset::run_sweep(&sweep, output, a.jobs, shard, true)?;
     if let Some(note) = &s.manifest_note {
         eprintln!(
             "note: the existing manifest was not usable ({note}); kept files were checked without it"

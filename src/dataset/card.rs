@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::sources::{self, Source};
+use super::{MANIFEST, sha256_file};
 use crate::cli::write_text;
 use crate::error::{Error, Result};
 use crate::record;
@@ -42,11 +44,14 @@ pub struct Setting {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CardSpec {
     pub sweep_name: String,
-    /// The sweep file as the user named it (relative), for the command that
-    /// regenerates the dataset.
+    /// The sweep file's copy in the dataset, which the command that
+    /// regenerates the dataset reads.
     pub sweep_file: String,
-    /// The base scenario, as the sweep resolves it from `sweep_file`.
+    /// The base scenario's copy in the dataset.
     pub base_scenario: String,
+    /// Both copies with their hashes and text ([`sources`]), so that
+    /// `--merge` can write them whichever shard's directory lacks them.
+    pub sources: Vec<Source>,
     /// `crackrig <version>`, as in each recording's metadata.
     pub software: String,
     pub cases: usize,
@@ -76,10 +81,10 @@ const SETTING_GROUPS: [&str; 8] = [
 ];
 
 impl CardSpec {
-    /// Describes `sweep`, read from `source`. Builds every case's scenario
-    /// (as [`Sweep::validate_all`] does) to find the settings that vary.
-    pub fn new(sweep: &Sweep, source: &Path) -> Result<CardSpec> {
-        let (sweep_file, base_scenario) = display_paths(source, &sweep.base_path);
+    /// Describes `sweep`. Builds every case's scenario (as
+    /// [`Sweep::validate_all`] does) to find the settings that vary.
+    pub fn new(sweep: &Sweep) -> Result<CardSpec> {
+        let sources = sources::of(sweep);
         let mut values: BTreeMap<String, Vec<String>> = BTreeMap::new();
         let mut note = |k: &str, v: String| {
             let seen = values.entry(k.to_string()).or_default();
@@ -119,8 +124,9 @@ impl CardSpec {
         });
         Ok(CardSpec {
             sweep_name: sweep.name.clone(),
-            sweep_file,
-            base_scenario,
+            sweep_file: sources[0].file.clone(),
+            base_scenario: sources[1].file.clone(),
+            sources,
             software: format!("crackrig {}", env!("CARGO_PKG_VERSION")),
             cases: sweep.len(),
             replicates: sweep.replicates,
@@ -144,9 +150,8 @@ impl CardSpec {
     }
 
     /// The spec of the shards whose manifests are `parts`: each shard's
-    /// `manifest-K-of-N.card.json`, which must all describe the same sweep.
-    /// The paths may be spelled differently on different machines; the
-    /// first shard's are kept.
+    /// `manifest-K-of-N.card.json`, which must all describe the same sweep
+    /// (the same sweep file and base scenario, byte for byte).
     pub fn merge(parts: &[PathBuf]) -> Result<CardSpec> {
         let mut first: Option<(PathBuf, CardSpec)> = None;
         for csv in parts {
@@ -167,12 +172,7 @@ impl CardSpec {
             match &first {
                 None => first = Some((path, spec)),
                 Some((p0, s0)) => {
-                    let same = CardSpec {
-                        sweep_file: s0.sweep_file.clone(),
-                        base_scenario: s0.base_scenario.clone(),
-                        ..spec
-                    };
-                    if same != *s0 {
+                    if spec != *s0 {
                         return Err(Error::Model(format!(
                             "{} and {} describe different sweeps (or crackrig versions): \
                              shards of one dataset must come from the same sweep file and \
@@ -196,26 +196,6 @@ fn base_seed(base_text: &str) -> u64 {
         .ok()
         .and_then(|t| t.get("seed").and_then(toml::Value::as_integer))
         .map_or(0, |s| s.max(0) as u64)
-}
-
-/// The sweep file and base scenario as the card names them. An absolute
-/// path would name one machine's directories, so it is cut to what follows
-/// the sweep file's directory.
-fn display_paths(source: &Path, base: &Path) -> (String, String) {
-    if source.is_relative() {
-        return (slashes(source), slashes(base));
-    }
-    let name = source.file_name().map_or(source.into(), PathBuf::from);
-    let dir = source.parent().unwrap_or(Path::new(""));
-    let base = base.strip_prefix(dir).map_or_else(
-        |_| base.file_name().map_or(base.into(), PathBuf::from),
-        Path::to_path_buf,
-    );
-    (slashes(&name), slashes(&base))
-}
-
-fn slashes(p: &Path) -> String {
-    p.to_string_lossy().replace('\\', "/")
 }
 
 /// One recording as the card lists it, from the manifest.
@@ -253,10 +233,34 @@ pub fn manifest_hashes(manifest: &Path) -> Result<Vec<FileHash>> {
     Ok(out)
 }
 
-/// Writes the card for `spec` and the hashes of `manifest` to `path`.
+/// Writes the card for `spec`, the hashes of `manifest` and the hash of
+/// `manifest` itself to `path`.
 pub fn write_card(path: &Path, spec: &CardSpec, manifest: &Path) -> Result<()> {
     let files = manifest_hashes(manifest)?;
-    write_text(path, &render(spec, &files))
+    write_text(path, &render(spec, &files, &sha256_file(manifest)?))
+}
+
+/// The heading of the card's hash list ([`listed_hashes`] reads it back).
+pub const HASHES_HEADING: &str = "## SHA-256 of every file";
+
+/// The files a card lists with their hashes, in its order: the recordings,
+/// the copies of the sweep file and base scenario, and the manifest. None
+/// when the text has no hash list (it is not a card).
+pub fn listed_hashes(card: &str) -> Option<Vec<FileHash>> {
+    let (_, rest) = card.split_once(&format!("\n{HASHES_HEADING}\n"))?;
+    let (_, block) = rest.split_once("\n```\n")?;
+    let (block, _) = block.split_once("```")?;
+    block
+        .lines()
+        .map(|l| {
+            let (sha256, file) = l.split_once("  ")?;
+            let hex = sha256.len() == 64 && sha256.bytes().all(|b| b.is_ascii_hexdigit());
+            hex.then(|| FileHash {
+                file: file.to_string(),
+                sha256: sha256.to_string(),
+            })
+        })
+        .collect()
 }
 
 /// A column of `manifest.csv`: name, unit, meaning.
@@ -583,7 +587,7 @@ fn values_cell(values: &[String]) -> String {
 }
 
 /// The card's Markdown.
-pub fn render(spec: &CardSpec, files: &[FileHash]) -> String {
+pub fn render(spec: &CardSpec, files: &[FileHash], manifest_sha256: &str) -> String {
     let mut o = String::new();
     // Writing to a String cannot fail.
     macro_rules! w {
@@ -652,8 +656,8 @@ pub fn render(spec: &CardSpec, files: &[FileHash]) -> String {
     );
     w!();
     w!(
-        "Regenerate it with the same crackrig version, from the directory the sweep file's path is \
-         relative to:"
+        "Both files are in this directory, as the sweep ran them. Regenerate the dataset with the same \
+         crackrig version, in this directory:"
     );
     w!();
     w!("```sh");
@@ -792,11 +796,22 @@ pub fn render(spec: &CardSpec, files: &[FileHash]) -> String {
 
     w!("## Files");
     w!();
+    let width = 18.max(spec.base_scenario.len() + 2);
     w!("```");
-    w!("DATASET.md        this card");
-    w!("manifest.csv      one row per recording: case, file, sha256, seed, truth, levels");
+    w!("{:width$}this card", "DATASET.md");
     w!(
-        "CASE_ID.mcap      one recording per case ({} files)",
+        "{:width$}one row per recording: case, file, sha256, seed, truth, noise, levels",
+        MANIFEST
+    );
+    w!(
+        "{:width$}the sweep file (sweep `{}`)",
+        spec.sweep_file,
+        spec.sweep_name
+    );
+    w!("{:width$}its base scenario", spec.base_scenario);
+    w!(
+        "{:width$}one recording per case ({} files)",
+        "CASE_ID.mcap",
         spec.cases
     );
     w!("```");
@@ -872,18 +887,24 @@ pub fn render(spec: &CardSpec, files: &[FileHash]) -> String {
     );
     w!();
 
-    w!("## SHA-256 of every recording");
+    w!("{HASHES_HEADING}");
     w!();
     w!(
-        "Also in `manifest.csv` (column `sha256`). In `sha256sum` format: save the block as `SHA256SUMS` \
-         in the dataset directory and run `sha256sum -c SHA256SUMS`, or run `crackrig sweep --verify DIR`, \
-         which also reports recordings the manifest does not list."
+        "The recordings, as in `manifest.csv` (column `sha256`), then the copies of the sweep file and \
+         its base scenario, and `manifest.csv` itself. In `sha256sum` format: save the block as \
+         `SHA256SUMS` in the dataset directory and run `sha256sum -c SHA256SUMS`, or run \
+         `crackrig sweep --verify DIR`, which checks every file listed here and also reports recordings \
+         the manifest does not list."
     );
     w!();
     w!("```");
     for f in files {
         w!("{}  {}", f.sha256, f.file);
     }
+    for f in &spec.sources {
+        w!("{}  {}", f.sha256, f.file);
+    }
+    w!("{manifest_sha256}  {MANIFEST}");
     w!("```");
     o
 }
@@ -976,22 +997,5 @@ mod tests {
         ] {
             assert_eq!(unit(key), u, "{key}");
         }
-    }
-
-    #[test]
-    fn paths_on_the_card_name_no_machine() {
-        let (s, b) = display_paths(
-            Path::new("/home/someone/data/study.toml"),
-            Path::new("/home/someone/data/base/run.toml"),
-        );
-        assert_eq!((s.as_str(), b.as_str()), ("study.toml", "base/run.toml"));
-        let (s, b) = display_paths(
-            Path::new("scenarios/noise-study.toml"),
-            Path::new("scenarios/gfc.toml"),
-        );
-        assert_eq!(
-            (s.as_str(), b.as_str()),
-            ("scenarios/noise-study.toml", "scenarios/gfc.toml")
-        );
     }
 }

@@ -1,6 +1,7 @@
 //! Datasets: a sweep written as one recording per case, in parallel across
 //! cores, plus `manifest.csv` (case id, file, its sha256, seed, the truth and
-//! one column per factor) and the dataset card `DATASET.md` ([`card`]);
+//! one column per factor), copies of the sweep file and its base scenario
+//! ([`sources`]) and the dataset card `DATASET.md` ([`card`]);
 //! [`verify`] checks a dataset against its manifest later. A rerun keeps a
 //! case's file only if it verifies ([`resume`]: every CRC holds, it is this
 //! case's scenario, and its hash is the one the existing manifest lists) and
@@ -15,6 +16,7 @@
 
 pub mod card;
 mod resume;
+pub mod sources;
 pub mod verify;
 
 use std::path::{Path, PathBuf};
@@ -204,20 +206,49 @@ fn hex(bytes: &[u8]) -> String {
     })
 }
 
+/// The file names that earlier runs into `dir` copied there as the sweep
+/// file and base scenario: those the card or a shard's card spec lists.
+fn earlier_copies(dir: &Path) -> std::collections::BTreeSet<String> {
+    let mut names = std::collections::BTreeSet::new();
+    if let Some(listed) = std::fs::read_to_string(dir.join(CARD))
+        .ok()
+        .and_then(|t| card::listed_hashes(&t))
+    {
+        names.extend(listed.into_iter().map(|f| f.file));
+    }
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.to_str().is_some_and(|p| p.ends_with(".card.json"))
+            && let Ok(text) = std::fs::read_to_string(&path)
+            && let Ok(spec) = serde_json::from_str::<card::CardSpec>(&text)
+        {
+            names.extend(spec.sources.into_iter().map(|s| s.file));
+        }
+    }
+    names.retain(|n| !n.ends_with(".mcap") && n != MANIFEST);
+    names
+}
+
+/// Writes the copies of the sweep file and base scenario into `dir`.
+fn write_sources(dir: &Path, spec: &card::CardSpec) -> Result<()> {
+    let ours = earlier_copies(dir);
+    sources::write(dir, &spec.sources, |f| ours.contains(f))
+}
+
 /// Runs the cases of `sweep` that `shard` takes into `dir` with `jobs`
-/// threads (0 = all cores). `source` is the sweep file as the user named
-/// it, for the card's command that regenerates the dataset.
+/// threads (0 = all cores), after copying the sweep file and its base
+/// scenario there ([`sources`]).
 pub fn run_sweep(
     sweep: &Sweep,
-    source: &Path,
     dir: &Path,
     jobs: usize,
     shard: Shard,
     progress: bool,
 ) -> Result<SweepSummary> {
     sweep.validate_all()?;
-    let spec = card::CardSpec::new(sweep, source)?;
+    let spec = card::CardSpec::new(sweep)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_sources(dir, &spec)?;
     let cases: Vec<Case> = sweep
         .cases()
         .into_iter()
@@ -381,6 +412,8 @@ pub fn merge_manifests(dir: &Path) -> Result<MergeSummary> {
         )));
     }
     let spec = card::CardSpec::merge(&parts)?;
+    // A shard run elsewhere may have sent only its recordings and manifest.
+    write_sources(dir, &spec)?;
     let mut header: Option<csv::StringRecord> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
     for p in &parts {

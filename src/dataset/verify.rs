@@ -1,9 +1,12 @@
-//! `crackrig sweep --verify DIR`: checks a dataset against its manifest, so
-//! that a copy, a download or an archive restored years later can be trusted
-//! before anyone draws conclusions from it. Every file the manifest lists
-//! must exist and hash to its `sha256`; every `.mcap` in the directory must
-//! be listed (an unlisted recording is either junk or a case the manifest
-//! lost, and either way the dataset is not what its card says).
+//! `crackrig sweep --verify DIR`: checks a dataset against its manifest and
+//! its card, so that a copy, a download or an archive restored years later
+//! can be trusted before anyone draws conclusions from it. Every file the
+//! manifest lists must exist and hash to its `sha256`; so must the other
+//! files the card lists (the copies of the sweep file and base scenario, and
+//! `manifest.csv` itself), and the card must give each recording the
+//! manifest's hash. Every `.mcap` in the directory must be listed (an
+//! unlisted recording is either junk or a case the manifest lost, and either
+//! way the dataset is not what its card says).
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -11,44 +14,53 @@ use std::path::Path;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::card::manifest_hashes;
-use super::{MANIFEST, sha256_file};
+use super::card::{FileHash, listed_hashes, manifest_hashes};
+use super::{CARD, MANIFEST, sha256_file};
 use crate::error::{Error, Result};
 
 /// One way a dataset differs from its manifest.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(tag = "problem", rename_all = "snake_case")]
 pub enum Problem {
-    /// Listed in the manifest, not in the directory.
-    Missing { file: String },
-    /// Present, with other bytes than the manifest's hash says.
+    /// Listed (in `listed_in`), not in the directory.
+    Missing { file: String, listed_in: String },
+    /// Present, with other bytes than the hash `listed_in` gives.
     Mismatch {
         file: String,
-        manifest: String,
+        listed_in: String,
+        listed: String,
         actual: String,
     },
     /// A recording in the directory that the manifest does not list.
     Unlisted { file: String },
     /// Listed but unreadable (permissions, a directory of that name...).
     Unreadable { file: String, error: String },
+    /// A recording the card and the manifest give different hashes (or
+    /// that one of them does not list).
+    CardDisagrees {
+        file: String,
+        card: Option<String>,
+        manifest: Option<String>,
+    },
 }
 
 impl std::fmt::Display for Problem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Problem::Missing { file } => {
+            Problem::Missing { file, listed_in } => {
                 write!(
                     f,
-                    "missing   {file}: listed in {MANIFEST}, not in the directory"
+                    "missing   {file}: listed in {listed_in}, not in the directory"
                 )
             }
             Problem::Mismatch {
                 file,
-                manifest,
+                listed_in,
+                listed,
                 actual,
             } => write!(
                 f,
-                "mismatch  {file}: sha256 {actual} on disk, {manifest} in {MANIFEST}"
+                "mismatch  {file}: sha256 {actual} on disk, {listed} in {listed_in}"
             ),
             Problem::Unlisted { file } => {
                 let why = if file.starts_with('.') && file.contains(".partial-") {
@@ -62,6 +74,19 @@ impl std::fmt::Display for Problem {
                 )
             }
             Problem::Unreadable { file, error } => write!(f, "unreadable {file}: {error}"),
+            Problem::CardDisagrees {
+                file,
+                card,
+                manifest,
+            } => {
+                let said = |h: &Option<String>| h.clone().unwrap_or_else(|| "nothing".into());
+                write!(
+                    f,
+                    "card      {file}: sha256 {} in {CARD}, {} in {MANIFEST}",
+                    said(card),
+                    said(manifest)
+                )
+            }
         }
     }
 }
@@ -74,6 +99,10 @@ pub struct Verification {
     pub listed: usize,
     /// Listed files whose hash matches.
     pub matching: usize,
+    /// The files the card lists besides the recordings.
+    pub others: Vec<String>,
+    /// Those of them whose hash matches.
+    pub others_matching: usize,
     pub problems: Vec<Problem>,
 }
 
@@ -89,8 +118,13 @@ impl Verification {
     /// One line: what was checked and what was found.
     pub fn summary(&self) -> String {
         let mut s = format!(
-            "{}: {} of {} listed recordings match {MANIFEST}",
-            self.dir, self.matching, self.listed
+            "{}: {} of {} listed recordings match {MANIFEST}, {} of {} other files ({}) match {CARD}",
+            self.dir,
+            self.matching,
+            self.listed,
+            self.others_matching,
+            self.others.len(),
+            self.others.join(", ")
         );
         let parts: Vec<String> = [
             (
@@ -108,6 +142,10 @@ impl Verification {
             (
                 self.count(|p| matches!(p, Problem::Unlisted { .. })),
                 "unlisted",
+            ),
+            (
+                self.count(|p| matches!(p, Problem::CardDisagrees { .. })),
+                "listed otherwise on the card",
             ),
         ]
         .iter()
@@ -157,31 +195,64 @@ pub fn verify(dir: &Path) -> Result<Verification> {
         )));
     }
     let listed = manifest_hashes(&manifest)?;
-    let results: Vec<Option<Problem>> = listed
-        .par_iter()
-        .map(|f| {
-            let path = dir.join(&f.file);
-            if !path.exists() {
-                return Some(Problem::Missing {
-                    file: f.file.clone(),
-                });
-            }
-            match sha256_file(&path) {
-                Ok(actual) if actual == f.sha256 => None,
-                Ok(actual) => Some(Problem::Mismatch {
-                    file: f.file.clone(),
-                    manifest: f.sha256.clone(),
-                    actual,
-                }),
-                Err(e) => Some(Problem::Unreadable {
-                    file: f.file.clone(),
-                    error: e.to_string(),
-                }),
-            }
-        })
-        .collect();
+    let results: Vec<Option<Problem>> =
+        listed.par_iter().map(|f| check(dir, f, MANIFEST)).collect();
     let matching = results.iter().filter(|r| r.is_none()).count();
     let mut problems: Vec<Problem> = results.into_iter().flatten().collect();
+
+    // The card: its recordings as in the manifest, its other files on disk.
+    let card = match std::fs::read_to_string(dir.join(CARD)) {
+        Ok(text) => listed_hashes(&text).ok_or_else(|| Problem::Unreadable {
+            file: CARD.into(),
+            error: format!(
+                "no list of hashes under \"{}\"",
+                super::card::HASHES_HEADING
+            ),
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(Problem::Missing {
+            file: CARD.into(),
+            listed_in: "the dataset (every sweep writes it)".into(),
+        }),
+        Err(e) => Err(Problem::Unreadable {
+            file: CARD.into(),
+            error: e.to_string(),
+        }),
+    };
+    let (mut others, mut others_matching) = (Vec::new(), 0);
+    match card {
+        Ok(on_card) => {
+            for f in &listed {
+                let said = on_card.iter().find(|c| c.file == f.file);
+                if said.is_none_or(|c| c.sha256 != f.sha256) {
+                    problems.push(Problem::CardDisagrees {
+                        file: f.file.clone(),
+                        card: said.map(|c| c.sha256.clone()),
+                        manifest: Some(f.sha256.clone()),
+                    });
+                }
+            }
+            for c in &on_card {
+                if listed.iter().any(|f| f.file == c.file) {
+                    continue;
+                }
+                if c.file.ends_with(".mcap") {
+                    problems.push(Problem::CardDisagrees {
+                        file: c.file.clone(),
+                        card: Some(c.sha256.clone()),
+                        manifest: None,
+                    });
+                    continue;
+                }
+                others.push(c.file.clone());
+                match check(dir, c, CARD) {
+                    None => others_matching += 1,
+                    Some(p) => problems.push(p),
+                }
+            }
+        }
+        Err(p) => problems.push(p),
+    }
+
     let names: BTreeSet<&str> = listed.iter().map(|f| f.file.as_str()).collect();
     let mut unlisted: Vec<String> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
@@ -196,6 +267,32 @@ pub fn verify(dir: &Path) -> Result<Verification> {
         dir: dir.display().to_string(),
         listed: listed.len(),
         matching,
+        others,
+        others_matching,
         problems,
     })
+}
+
+/// Whether the file `f` names in `dir` has the hash `listed_in` gives it.
+fn check(dir: &Path, f: &FileHash, listed_in: &str) -> Option<Problem> {
+    let path = dir.join(&f.file);
+    if !path.exists() {
+        return Some(Problem::Missing {
+            file: f.file.clone(),
+            listed_in: listed_in.into(),
+        });
+    }
+    match sha256_file(&path) {
+        Ok(actual) if actual == f.sha256 => None,
+        Ok(actual) => Some(Problem::Mismatch {
+            file: f.file.clone(),
+            listed_in: listed_in.into(),
+            listed: f.sha256.clone(),
+            actual,
+        }),
+        Err(e) => Some(Problem::Unreadable {
+            file: f.file.clone(),
+            error: e.to_string(),
+        }),
+    }
 }

@@ -38,6 +38,9 @@ pub struct Sweep {
     pub replicates: u32,
     /// The sweep file's text.
     pub text: String,
+    /// `sweep.base` as written, and the byte range of its value (quotes
+    /// included) in `text`.
+    base_ref: (String, std::ops::Range<usize>),
 }
 
 /// One case of a sweep.
@@ -67,7 +70,7 @@ struct SweepFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SweepTable {
-    base: String,
+    base: toml::Spanned<String>,
     name: String,
     #[serde(default = "one")]
     replicates: u32,
@@ -238,7 +241,7 @@ impl Sweep {
         let base_path = path
             .parent()
             .unwrap_or_else(|| Path::new(""))
-            .join(&table.base);
+            .join(table.base.get_ref());
         let base_text =
             std::fs::read_to_string(&base_path).map_err(|e| Error::io(&base_path, e))?;
         // Read the seed now so that `cases` cannot fail; the rest of the
@@ -254,7 +257,20 @@ impl Sweep {
             factors,
             replicates: table.replicates,
             text,
+            base_ref: (table.base.get_ref().clone(), table.base.span()),
         })
+    }
+
+    /// The sweep file's text with `sweep.base` naming `base` instead, and
+    /// nothing else changed (the text itself when it already names it).
+    pub fn text_with_base(&self, base: &str) -> String {
+        let (written, span) = &self.base_ref;
+        if written == base {
+            return self.text.clone();
+        }
+        let mut text = self.text.clone();
+        text.replace_range(span.clone(), &toml::Value::String(base.into()).to_string());
+        text
     }
 
     /// The base scenario's seed (0 when it gives none).
@@ -522,6 +538,26 @@ tilt_rad_rms = 1e-5
             e.contains("c0001-depth80-r0") && e.contains("crack.depth_pct") && e.contains("60"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn the_base_can_be_renamed_in_the_text_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "base.toml", BASE);
+        let text = "# a comment\n[sweep]\nbase = 'base.toml'   # relative\nname = \"s\"\n\
+                    [sweep.factors]\n\"crack.depth_pct\" = [20.0]\n";
+        let p = write(dir.path(), "s.toml", text);
+        let s = Sweep::from_file(&p).unwrap();
+        assert_eq!(s.text_with_base("base.toml"), text);
+        let renamed = s.text_with_base("other \"dir\"/b.toml");
+        // Only the value changed: comments and layout around it stay.
+        let (before, after) = text.split_once("'base.toml'").unwrap();
+        assert!(
+            renamed.starts_with(before) && renamed.ends_with(after),
+            "{renamed}"
+        );
+        let t: toml::Table = toml::from_str(&renamed).unwrap();
+        assert_eq!(t["sweep"]["base"].as_str(), Some("other \"dir\"/b.toml"));
     }
 
     #[test]
