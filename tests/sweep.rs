@@ -117,16 +117,18 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
         "case_id",
         "file",
         "sha256",
-        "depth_pct",
-        "resonance_2x_hz",
-        "crack.depth_pct",
-        "noise.tilt_rad_rms",
+        "truth_depth_pct",
+        "truth_resonance_2x_hz",
+        "noise_tilt_rad_rms",
+        "factor_crack_depth_pct",
+        "factor_noise_tilt_rad_rms",
     ] {
         assert!(
             header.split(',').any(|c| c == col),
             "{col} missing from {header}"
         );
     }
+    assert!(!header.contains('.'), "a column name with a dot: {header}");
     assert_eq!(manifest.lines().count(), 5);
 
     // Interrupted: one file lost, one cut short. A rerun rewrites exactly those.
@@ -245,9 +247,11 @@ fn card_lists_every_factor_level_and_hash() {
     // The seed policy, the truth columns and the layout are there.
     assert!(card.contains("every case has the seed 7"), "{card}");
     for needle in [
-        "`resonance_2x_hz` | Hz",
-        "`peak_2x_rad` | rad",
-        "`location_mm` | mm",
+        "`truth_resonance_2x_hz` | Hz",
+        "`truth_peak_2x_rad` | rad",
+        "`truth_location_mm` | mm",
+        "`noise_tilt_rad_rms` | rad RMS",
+        "| `crack.depth_pct` | `factor_crack_depth_pct` | % |",
         "`/rig/probes` | `crackrig.v1.ProbeBlock`",
         "`/truth/crack` | `crackrig.v1.TruthCrack`",
         "`probe_a` | V",

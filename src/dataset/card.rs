@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::sources::{self, Source};
-use super::{MANIFEST, sha256_file};
+use super::{MANIFEST, factor_column, sha256_file};
 use crate::cli::write_text;
 use crate::error::{Error, Result};
 use crate::record;
@@ -284,40 +284,48 @@ pub const MANIFEST_COLUMNS: [(&str, &str, &str); 16] = [
     ("seed", "", "seed of the probe noise of this case"),
     ("replicate", "", "replicate index, 0-based"),
     (
-        "crack_model",
+        "truth_crack_model",
         "",
         "`none`, `notch` (machined, 1 mm wide) or `gfc` (gaping fatigue crack)",
     ),
-    ("depth_pct", "%", "crack depth, in % of the shaft diameter"),
     (
-        "location_mm",
+        "truth_depth_pct",
+        "%",
+        "crack depth, in % of the shaft diameter",
+    ),
+    (
+        "truth_location_mm",
         "mm",
         "crack location L1: support to the crack's near edge",
     ),
-    ("location_pct", "%", "L1 in % of the shaft length"),
+    ("truth_location_pct", "%", "L1 in % of the shaft length"),
     (
-        "resonance_2x_hz",
+        "truth_resonance_2x_hz",
         "Hz",
         "2X resonance shaft speed of the cracked rotor (2n = first forward natural frequency), from the model",
     ),
     (
-        "peak_2x_rad",
+        "truth_peak_2x_rad",
         "rad",
         "peak steady-state 2X tilt amplitude (harmonic balance, no ramp)",
     ),
     (
-        "peak_2x_speed_hz",
+        "truth_peak_2x_speed_hz",
         "Hz",
         "shaft speed at which that steady 2X amplitude peaks",
     ),
     (
-        "tilt_rad_rms",
+        "noise_tilt_rad_rms",
         "rad RMS",
         "probe noise as equivalent tilt resolution (the least-squares tilt from three probes)",
     ),
-    ("gap_um_rms", "µm RMS", "probe noise as gap, on each probe"),
     (
-        "voltage_mv_rms",
+        "noise_gap_um_rms",
+        "µm RMS",
+        "probe noise as gap, on each probe",
+    ),
+    (
+        "noise_voltage_mv_rms",
         "mV RMS",
         "probe noise as voltage, on each probe (white Gaussian, before the ADC)",
     ),
@@ -325,18 +333,18 @@ pub const MANIFEST_COLUMNS: [(&str, &str, &str); 16] = [
 
 /// A key of the `truth` metadata record: key, unit, meaning.
 pub const TRUTH_KEYS: [(&str, &str, &str); 10] = [
-    ("crack.model", "", "as `crack_model`"),
-    ("crack.depth_pct", "%", "as `depth_pct`"),
-    ("crack.location_mm", "mm", "as `location_mm`"),
-    ("crack.location_pct", "%", "as `location_pct`"),
+    ("crack.model", "", "as `truth_crack_model`"),
+    ("crack.depth_pct", "%", "as `truth_depth_pct`"),
+    ("crack.location_mm", "mm", "as `truth_location_mm`"),
+    ("crack.location_pct", "%", "as `truth_location_pct`"),
     (
         "crack.c45",
         "",
         "convention of the GFC's c45 compliance: `full` (integral over the crack) or `table`",
     ),
-    ("resonance_2x_hz", "Hz", "as `resonance_2x_hz`"),
-    ("peak_2x_rad", "rad", "as `peak_2x_rad`"),
-    ("peak_2x_speed_hz", "Hz", "as `peak_2x_speed_hz`"),
+    ("resonance_2x_hz", "Hz", "as `truth_resonance_2x_hz`"),
+    ("peak_2x_rad", "rad", "as `truth_peak_2x_rad`"),
+    ("peak_2x_speed_hz", "Hz", "as `truth_peak_2x_speed_hz`"),
     (
         "imbalance.mass_eccentricity_kg_m",
         "kg m",
@@ -484,7 +492,7 @@ pub const TOPICS: [TopicDoc; 5] = [
         what: "ground truth: the crack, one message at t = 0 (for scoring only)",
         fields: &[
             TIMESTAMP,
-            ("model", "", "as `crack_model`"),
+            ("model", "", "as `truth_crack_model`"),
             ("depth_pct", "%", "crack depth"),
             ("location_mm", "mm", "L1"),
             ("location_pct", "%", "L1 in % of the shaft length"),
@@ -686,8 +694,8 @@ pub fn render(spec: &CardSpec, files: &[FileHash], manifest_sha256: &str) -> Str
         spec.base_scenario
     );
     w!();
-    w!("| factor (scenario key) | unit | levels |");
-    w!("|---|---|---|");
+    w!("| factor (scenario key) | manifest column | unit | levels |");
+    w!("|---|---|---|---|");
     for f in &spec.factors {
         let levels = f
             .levels
@@ -700,13 +708,21 @@ pub fn render(spec: &CardSpec, files: &[FileHash], manifest_sha256: &str) -> Str
         } else {
             ""
         };
-        w!("| `{}` | {} | {levels}{note} |", f.key, unit(&f.key));
+        w!(
+            "| `{}` | `{}` | {} | {levels}{note} |",
+            f.key,
+            factor_column(&f.key),
+            unit(&f.key)
+        );
     }
     if spec.factors.is_empty() {
-        w!("| (none) | | every case is the base scenario |");
+        w!("| (none) | | | every case is the base scenario |");
     }
     w!();
-    w!("`manifest.csv` has one column per factor, named by its key, holding the case's level.");
+    w!(
+        "`manifest.csv` has one column per factor holding the case's level, named `factor_` and the \
+         factor's key with each dot made an underscore."
+    );
     w!();
 
     w!("## Seeds");
@@ -774,6 +790,16 @@ pub fn render(spec: &CardSpec, files: &[FileHash], manifest_sha256: &str) -> Str
     w!("## Ground truth");
     w!();
     w!("`manifest.csv`, one row per recording in case order, then one column per factor:");
+    w!();
+    w!(
+        "A column name means one thing in every table crackrig writes, and none holds a dot: \
+         `case_id` names the case (the recording's file stem); `truth_...` is the simulated truth, \
+         as the recording's `truth` metadata states it; `noise_...` is the probe noise, as its \
+         `crackrig` metadata states it (the key with its dot made an underscore); `factor_...` is a \
+         sweep factor's level. `crackdiag score DIR -o REPORT_DIR` writes `results.csv` with the same \
+         `case_id`, `file`, `truth_...` and `noise_tilt_rad_rms` columns beside its estimates \
+         (`est_...`) and their errors (`error_...`), so the two tables join on `case_id`."
+    );
     w!();
     w!("| column | unit | what |");
     w!("|---|---|---|");
@@ -930,9 +956,11 @@ for case in cases:
             tilt_2x_rad.append(rev.tilt_2x_rad)
     peak = max(range(len(tilt_2x_rad)), key=tilt_2x_rad.__getitem__)
     print(
-        f"{case['case_id']}: {case['crack_model']} {case['depth_pct']} % at "
-        f"{case['location_mm']} mm, true 2X resonance {float(case['resonance_2x_hz']):.3f} Hz; "
-        f"noise {meta['crackrig']['noise.tilt_rad_rms']} rad RMS; "
+        f"{case['case_id']}: {case['truth_crack_model']} {case['truth_depth_pct']} % at "
+        f"{case['truth_location_mm']} mm, true 2X resonance "
+        f"{float(case['truth_resonance_2x_hz']):.3f} Hz; "
+        f"noise {case['noise_tilt_rad_rms']} rad RMS at "
+        f"{meta['crackrig']['daq.sample_rate_hz']} Hz; "
         f"recorded 2X peak {tilt_2x_rad[peak]:.3e} rad at {speed_hz[peak]:.3f} Hz"
     )
 "#;
@@ -946,7 +974,7 @@ mod tests {
     #[test]
     fn manifest_columns_are_all_described() {
         let described: Vec<&str> = MANIFEST_COLUMNS.iter().map(|c| c.0).collect();
-        assert_eq!(described, super::super::Row::COLUMNS);
+        assert_eq!(described, super::super::Row::columns());
     }
 
     #[test]

@@ -28,7 +28,7 @@ use serde::Serialize;
 use crate::cli::write_atomically;
 use crate::error::{Error, Result};
 use crate::scenario::{Case, Sweep};
-use crate::simulate::{Options, simulate, truth};
+use crate::simulate::{Options, simulate};
 
 /// A part of a sweep: shard `index` (1-based) of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,6 +79,29 @@ pub const MANIFEST: &str = "manifest.csv";
 /// Name of the dataset card beside the manifest.
 pub const CARD: &str = "DATASET.md";
 
+/// The manifest's name for the column of the factor `key` (a dotted
+/// scenario key): `factor_` and the key with each dot made an underscore,
+/// so that no column name holds a dot.
+pub fn factor_column(key: &str) -> String {
+    format!("factor_{}", key.replace('.', "_"))
+}
+
+/// The truth and noise columns of the manifest, each the value the
+/// recording's metadata states: (column, metadata record, key). The same
+/// names in `crackdiag score`'s tables hold the same values.
+pub const STATED: [(&str, &str, &str); 10] = [
+    ("truth_crack_model", "truth", "crack.model"),
+    ("truth_depth_pct", "truth", "crack.depth_pct"),
+    ("truth_location_mm", "truth", "crack.location_mm"),
+    ("truth_location_pct", "truth", "crack.location_pct"),
+    ("truth_resonance_2x_hz", "truth", "resonance_2x_hz"),
+    ("truth_peak_2x_rad", "truth", "peak_2x_rad"),
+    ("truth_peak_2x_speed_hz", "truth", "peak_2x_speed_hz"),
+    ("noise_tilt_rad_rms", "crackrig", "noise.tilt_rad_rms"),
+    ("noise_gap_um_rms", "crackrig", "noise.gap_um_rms"),
+    ("noise_voltage_mv_rms", "crackrig", "noise.voltage_mv_rms"),
+];
+
 /// One row of `manifest.csv`.
 #[derive(Debug, Clone)]
 struct Row {
@@ -89,62 +112,93 @@ struct Row {
     sha256: String,
     seed: u64,
     replicate: u32,
+    /// The [`STATED`] columns' values.
+    stated: Vec<String>,
     /// The case's factor levels (dotted key, TOML value text).
     levels: Vec<(String, String)>,
-    crack_model: String,
-    depth_pct: f64,
-    location_mm: f64,
-    location_pct: f64,
-    resonance_2x_hz: f64,
-    peak_2x_rad: f64,
-    peak_2x_speed_hz: f64,
-    tilt_rad_rms: f64,
-    gap_um_rms: f64,
-    voltage_mv_rms: f64,
 }
 
 impl Row {
-    /// The fixed columns, before one column per factor. The card describes
-    /// each of them ([`card::MANIFEST_COLUMNS`] must list them all).
-    const COLUMNS: [&'static str; 16] = [
+    /// The columns before the [`STATED`] ones.
+    const IDENTITY: [&'static str; 6] = [
         "case_index",
         "case_id",
         "file",
         "sha256",
         "seed",
         "replicate",
-        "crack_model",
-        "depth_pct",
-        "location_mm",
-        "location_pct",
-        "resonance_2x_hz",
-        "peak_2x_rad",
-        "peak_2x_speed_hz",
-        "tilt_rad_rms",
-        "gap_um_rms",
-        "voltage_mv_rms",
     ];
 
+    /// The fixed columns, before one column per factor. The card describes
+    /// each of them ([`card::MANIFEST_COLUMNS`] must list them all).
+    fn columns() -> Vec<&'static str> {
+        Self::IDENTITY
+            .into_iter()
+            .chain(STATED.iter().map(|c| c.0))
+            .collect()
+    }
+
+    fn new(case: &Case, file: String, v: resume::Verified) -> Result<Row> {
+        let stated = STATED
+            .iter()
+            .map(|(column, record, key)| {
+                v.metadata
+                    .get(*record)
+                    .and_then(|m| m.get(*key))
+                    .cloned()
+                    .ok_or_else(|| {
+                        Error::Model(format!(
+                            "{file}: its `{record}` metadata has no {key} (the manifest's {column})"
+                        ))
+                    })
+            })
+            .collect::<Result<_>>()?;
+        Ok(Row {
+            case_index: case.index,
+            case_id: case.id.clone(),
+            file,
+            sha256: v.sha256,
+            seed: case.seed,
+            replicate: case.replicate,
+            stated,
+            levels: case.factors.clone(),
+        })
+    }
+
     fn fields(&self) -> Vec<String> {
-        vec![
+        let mut f = vec![
             self.case_index.to_string(),
             self.case_id.clone(),
             self.file.clone(),
             self.sha256.clone(),
             self.seed.to_string(),
             self.replicate.to_string(),
-            self.crack_model.clone(),
-            self.depth_pct.to_string(),
-            self.location_mm.to_string(),
-            self.location_pct.to_string(),
-            self.resonance_2x_hz.to_string(),
-            self.peak_2x_rad.to_string(),
-            self.peak_2x_speed_hz.to_string(),
-            self.tilt_rad_rms.to_string(),
-            self.gap_um_rms.to_string(),
-            self.voltage_mv_rms.to_string(),
-        ]
+        ];
+        f.extend(self.stated.iter().cloned());
+        f
     }
+}
+
+/// The factor columns of `sweep`, checked to be distinct (`a.b_c` and
+/// `a_b.c` would both be `factor_a_b_c`).
+fn factor_columns(sweep: &Sweep) -> Result<Vec<String>> {
+    let mut seen: std::collections::BTreeMap<String, &str> = Default::default();
+    for (key, _) in &sweep.factors {
+        if let Some(other) = seen.insert(factor_column(key), key) {
+            return Err(Error::Parse {
+                context: format!("sweep {}", sweep.name),
+                message: format!(
+                    "the factors \"{other}\" and \"{key}\" would share the manifest column {}",
+                    factor_column(key)
+                ),
+            });
+        }
+    }
+    Ok(sweep
+        .factors
+        .iter()
+        .map(|(k, _)| factor_column(k))
+        .collect())
 }
 
 /// What a sweep run did.
@@ -246,6 +300,7 @@ pub fn run_sweep(
     progress: bool,
 ) -> Result<SweepSummary> {
     sweep.validate_all()?;
+    factor_columns(sweep)?;
     let spec = card::CardSpec::new(sweep)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_sources(dir, &spec)?;
@@ -279,11 +334,11 @@ pub fn run_sweep(
                 let scenario = sweep.scenario(case)?;
                 let file = format!("{}.mcap", case.id);
                 let path = dir.join(&file);
-                let sha256 =
+                let verified =
                     match resume::kept(&path, &scenario, listed.get(&file).map(String::as_str)) {
-                        resume::Kept::Keep { sha256 } => {
+                        resume::Kept::Keep(verified) => {
                             skipped.fetch_add(1, Ordering::Relaxed);
-                            sha256
+                            verified
                         }
                         other => {
                             if let resume::Kept::Damaged { why } = other {
@@ -300,26 +355,9 @@ pub fn run_sweep(
                         }
                     };
                 bar.inc(1);
-                let t = truth(&scenario)?;
-                Ok(Row {
-                    case_index: case.index,
-                    case_id: case.id.clone(),
-                    file,
-                    sha256,
-                    seed: case.seed,
-                    replicate: case.replicate,
-                    levels: case.factors.clone(),
-                    crack_model: t.crack_model.name().into(),
-                    depth_pct: t.depth_pct,
-                    location_mm: t.location_mm,
-                    location_pct: t.location_pct,
-                    resonance_2x_hz: t.resonance_2x_hz,
-                    peak_2x_rad: t.peak_2x_rad,
-                    peak_2x_speed_hz: t.peak_2x_speed_hz,
-                    tilt_rad_rms: t.tilt_rad_rms,
-                    gap_um_rms: t.gap_um_rms,
-                    voltage_mv_rms: t.voltage_mv_rms,
-                })
+                // What the recording states, so that the manifest and the
+                // file can never disagree.
+                Row::new(case, file, verified)
             })
             .collect()
     });
@@ -350,14 +388,15 @@ pub fn run_sweep(
 }
 
 /// Writes the manifest: the fixed columns of [`Row`], then one column per
-/// factor (named by its dotted key) holding that case's level.
+/// factor ([`factor_column`]) holding that case's level.
 fn write_manifest(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
     let keys: Vec<&str> = sweep.factors.iter().map(|(k, _)| k.as_str()).collect();
+    let factor_columns = factor_columns(sweep)?;
     write_atomically(path, |tmp| {
         let err = |e: csv::Error| Error::Model(format!("{}: {e}", tmp.display()));
         let mut w = csv::Writer::from_path(tmp).map_err(err)?;
-        let mut header: Vec<String> = Row::COLUMNS.iter().map(|c| c.to_string()).collect();
-        header.extend(keys.iter().map(|k| k.to_string()));
+        let mut header: Vec<String> = Row::columns().iter().map(|c| c.to_string()).collect();
+        header.extend(factor_columns);
         w.write_record(&header).map_err(err)?;
         for r in rows {
             let mut rec = r.fields();
@@ -486,6 +525,27 @@ pub fn merge_manifests(dir: &Path) -> Result<MergeSummary> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn factor_columns_hold_no_dot_and_never_collide() {
+        assert_eq!(factor_column("crack.depth_pct"), "factor_crack_depth_pct");
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("b.toml"), "name = \"b\"\n").unwrap();
+        let p = dir.path().join("s.toml");
+        std::fs::write(
+            &p,
+            "[sweep]\nbase = \"b.toml\"\nname = \"s\"\n[sweep.factors]\n\
+             \"a.b_c\" = [1]\n\"a_b.c\" = [2]\n",
+        )
+        .unwrap();
+        let e = factor_columns(&Sweep::from_file(&p).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a.b_c") && e.contains("a_b.c") && e.contains("factor_a_b_c"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn shards_partition_the_cases() {

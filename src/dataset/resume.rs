@@ -30,10 +30,16 @@ pub(super) fn listed_hashes(manifest: &Path) -> (BTreeMap<String, String>, Optio
     }
 }
 
+/// A recording that verifies: its SHA-256 and its metadata records.
+pub(super) struct Verified {
+    pub sha256: String,
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+}
+
 /// What to do with the file already under a case's name.
 pub(super) enum Kept {
-    /// Keep it: it verifies, with this SHA-256.
-    Keep { sha256: String },
+    /// Keep it: it verifies.
+    Keep(Verified),
     /// Write the case: nothing is there.
     Absent,
     /// Write the case over a file that does not verify, for this reason.
@@ -47,18 +53,18 @@ pub(super) fn kept(path: &Path, scenario: &Scenario, listed: Option<&str>) -> Ke
         return Kept::Absent;
     }
     match verified(path, scenario) {
-        Ok(sha256) => match listed {
-            Some(want) if want != sha256 => Kept::Damaged {
-                why: format!("its sha256 {sha256} is not the {want} of the manifest"),
+        Ok(v) => match listed {
+            Some(want) if want != v.sha256 => Kept::Damaged {
+                why: format!("its sha256 {} is not the {want} of the manifest", v.sha256),
             },
-            _ => Kept::Keep { sha256 },
+            _ => Kept::Keep(v),
         },
         Err(why) => Kept::Damaged { why },
     }
 }
 
-/// The SHA-256 of a recording this run has just written, once it verifies.
-pub(super) fn written(path: &Path, scenario: &Scenario) -> Result<String> {
+/// A recording this run has just written, once it verifies.
+pub(super) fn written(path: &Path, scenario: &Scenario) -> Result<Verified> {
     verified(path, scenario).map_err(|why| {
         Error::Model(format!(
             "{}: the recording just written does not verify ({why}); the disk or the \
@@ -68,9 +74,9 @@ pub(super) fn written(path: &Path, scenario: &Scenario) -> Result<String> {
     })
 }
 
-/// The file's SHA-256 if it is intact and made from `scenario` by this
-/// crackrig; otherwise why not.
-fn verified(path: &Path, scenario: &Scenario) -> std::result::Result<String, String> {
+/// The file's SHA-256 and metadata if it is intact and made from
+/// `scenario` by this crackrig; otherwise why not.
+fn verified(path: &Path, scenario: &Scenario) -> std::result::Result<Verified, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
     record::intact::check(&bytes)?;
     let sha256 = sha256_bytes(&bytes);
@@ -91,12 +97,14 @@ fn verified(path: &Path, scenario: &Scenario) -> std::result::Result<String, Str
              {ATTACHMENT_EFFECTIVE} differs)"
         ));
     }
-    let software = rec
+    let metadata: BTreeMap<String, BTreeMap<String, String>> = rec
         .metadata()
         .map_err(|e| e.to_string())?
         .into_iter()
-        .find(|(name, _)| name == "crackrig")
-        .and_then(|(_, m)| m.get("software").cloned());
+        .collect();
+    let software = metadata
+        .get("crackrig")
+        .and_then(|m| m.get("software").cloned());
     let ours = format!("crackrig {}", env!("CARGO_PKG_VERSION"));
     if software.as_deref() != Some(ours.as_str()) {
         return Err(format!(
@@ -104,5 +112,5 @@ fn verified(path: &Path, scenario: &Scenario) -> std::result::Result<String, Str
             software.as_deref().unwrap_or("an unknown program")
         ));
     }
-    Ok(sha256)
+    Ok(Verified { sha256, metadata })
 }
