@@ -357,12 +357,12 @@ fn score_over_a_noise_sweep_shows_errors_growing_and_is_job_count_independent() 
         rows.iter()
             .filter(|r| {
                 r[col("truth_depth_pct")].parse::<f64>().unwrap() == depth.parse::<f64>().unwrap()
-                    && r[col("noise_rad_rms")].parse::<f64>().unwrap()
+                    && r[col("noise_tilt_rad_rms")].parse::<f64>().unwrap()
                         == noise.parse::<f64>().unwrap()
             })
             .map(|r| {
-                r[col("depth_error_pp")].parse::<f64>().unwrap().abs()
-                    + r[col("location_error_mm")].parse::<f64>().unwrap().abs()
+                r[col("error_depth_pp")].parse::<f64>().unwrap().abs()
+                    + r[col("error_location_mm")].parse::<f64>().unwrap().abs()
             })
             .sum()
     };
@@ -374,25 +374,75 @@ fn score_over_a_noise_sweep_shows_errors_growing_and_is_job_count_independent() 
         );
     }
 
-    // Someone else's estimates: ours, written as JSON lines, score the same.
-    let mut lines = String::new();
-    for f in crackrig::diagnose::score::collect_files(std::slice::from_ref(&data)).unwrap() {
-        let (code, json, err) = run(Command::new(CRACKDIAG)
-            .arg("diagnose")
-            .arg(&f)
-            .arg("--json"));
+    // A column name means one thing in the manifest and in results.csv:
+    // joined on case_id, every column they share holds the same value.
+    let table = |p: &Path| -> (Vec<String>, Vec<csv::StringRecord>) {
+        let mut rd = csv::Reader::from_path(p).unwrap();
+        let h = rd.headers().unwrap().iter().map(String::from).collect();
+        (h, rd.records().map(|r| r.unwrap()).collect())
+    };
+    let (mh, manifest) = table(&data.join("manifest.csv"));
+    let (rh, results) = table(&r1.join("results.csv"));
+    for (name, header) in [
+        ("manifest.csv", &mh),
+        ("results.csv", &rh),
+        ("summary.csv", &table(&r1.join("summary.csv")).0),
+        ("by-crack.csv", &table(&r1.join("by-crack.csv")).0),
+    ] {
+        assert!(
+            header.iter().all(|c| !c.contains('.')),
+            "{name}: {header:?}"
+        );
+    }
+    let shared: Vec<&String> = rh.iter().filter(|c| mh.contains(c)).collect();
+    for c in [
+        "case_id",
+        "file",
+        "truth_crack_model",
+        "truth_depth_pct",
+        "truth_location_mm",
+        "noise_tilt_rad_rms",
+    ] {
+        assert!(
+            shared.iter().any(|s| *s == c),
+            "{c} is not in both tables: {shared:?}"
+        );
+    }
+    let at = |h: &[String], c: &str| h.iter().position(|x| x == c).unwrap();
+    assert_eq!(results.len(), manifest.len());
+    for m in &manifest {
+        let id = &m[at(&mh, "case_id")];
+        let r = results
+            .iter()
+            .find(|r| &r[at(&rh, "case_id")] == id)
+            .unwrap_or_else(|| panic!("{id} is not in results.csv"));
+        for c in &shared {
+            let (a, b) = (&m[at(&mh, c)], &r[at(&rh, c)]);
+            let same = a == b || a.parse::<f64>().is_ok_and(|x| b.parse::<f64>() == Ok(x));
+            assert!(same, "{id}: {c} is {a} in manifest.csv, {b} in results.csv");
+        }
+    }
+
+    // Someone else's estimates: ours, written as JSON lines, score the same
+    // (one line with the older key names depth_pct and location_mm).
+    let mut lines = Vec::new();
+    let recordings = crackrig::diagnose::score::collect_files(std::slice::from_ref(&data)).unwrap();
+    for (i, f) in recordings.iter().enumerate() {
+        let (code, json, err) = run(Command::new(CRACKDIAG).arg("diagnose").arg(f).arg("--json"));
         assert_eq!(code, 0, "{err}");
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();
         let e = &v["estimate"];
-        lines.push_str(&format!(
-            "{{\"file\": \"{}\", \"depth_pct\": {}, \"location_mm\": {}}}\n",
+        let prefix = if i == 3 { "" } else { "est_" };
+        lines.push(format!(
+            "{{\"file\": \"{}\", \"{prefix}depth_pct\": {}, \"{prefix}location_mm\": {}}}\n",
             f.file_name().unwrap().to_string_lossy(),
             e["depth_pct"],
             e["location_mm"]
         ));
     }
+    let lines: String = lines.concat();
     let est = dir.path().join("estimates.jsonl");
-    std::fs::write(&est, lines).unwrap();
+    std::fs::write(&est, &lines).unwrap();
     let r3 = dir.path().join("r3");
     let (code, _, err) = run(Command::new(CRACKDIAG)
         .arg("score")
@@ -409,6 +459,80 @@ fn score_over_a_noise_sweep_shows_errors_growing_and_is_job_count_independent() 
         rd.records().map(|r| r.unwrap()[c].to_string()).collect()
     };
     assert_eq!(within(&r1), within(&r3));
+
+    // Recordings without an estimate are named, counted and scored as misses.
+    let some: String = lines.lines().skip(2).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&est, &some).unwrap();
+    let r4 = dir.path().join("r4");
+    let (code, md, err) = run(Command::new(CRACKDIAG)
+        .arg("score")
+        .arg("--estimates")
+        .arg(&est)
+        .arg(&data)
+        .arg("-o")
+        .arg(&r4));
+    assert_eq!(code, 0, "{err}");
+    let unscored: Vec<String> = recordings[..2]
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        err.contains(&format!(
+            "2 of 8 recordings have no estimate in {}",
+            est.display()
+        )) && unscored.iter().all(|u| err.contains(u.as_str())),
+        "{err}"
+    );
+    let section = md
+        .split_once("## Recordings without an estimate")
+        .unwrap_or_else(|| panic!("{md}"))
+        .1;
+    assert!(
+        section.contains("2 of 8 recordings have no estimate"),
+        "{md}"
+    );
+    for u in &unscored {
+        assert!(section.contains(&format!("- {u}\n")), "{u}: {md}");
+    }
+    let mut rd = csv::Reader::from_path(r4.join("results.csv")).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let (fc, wc) = (
+        h.iter().position(|x| x == "failure").unwrap(),
+        h.iter().position(|x| x == "within_tolerance").unwrap(),
+    );
+    for r in rd.records().map(|r| r.unwrap()) {
+        let missing = unscored.iter().any(|u| r[1] == **u);
+        assert_eq!(r[fc].contains("no estimate"), missing, "{r:?}");
+        if missing {
+            assert_eq!(&r[wc], "false");
+        }
+    }
+
+    // An estimate for a recording that is not in the dataset is refused,
+    // naming its line and the recording.
+    let stray = format!(
+        "{}{}{{\"case_id\": \"c0099-nowhere-r0\", \"est_depth_pct\": 30, \"est_location_mm\": 10}}\n{}",
+        lines.lines().next().unwrap(),
+        "\n",
+        lines
+            .lines()
+            .skip(1)
+            .map(|l| format!("{l}\n"))
+            .collect::<String>()
+    );
+    std::fs::write(&est, stray).unwrap();
+    let (code, _, err) = run(Command::new(CRACKDIAG)
+        .arg("score")
+        .arg("--estimates")
+        .arg(&est)
+        .arg(&data));
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("line 2")
+            && err.contains("c0099-nowhere-r0")
+            && err.contains("not among the 8"),
+        "{err}"
+    );
     // A malformed estimates line is refused by line number.
     std::fs::write(
         &est,

@@ -14,7 +14,13 @@ DATASET.md. --diagnoses takes either
 runs without a diagnosis get empty cells. --verify hashes every recording
 and compares it with the manifest's sha256 column (exit status 1 on any
 mismatch). Plain Python and csv only: load_dataset() returns a list of
-dicts, one per run, ready for numpy (np.array([r["depth_pct"] for r in rows])).
+dicts, one per run, ready for numpy (np.array([r["truth_depth_pct"] for r in rows])).
+
+Column names are crackrig's: `case_id`; `truth_...` the simulated truth;
+`noise_...` the stated probe noise; `factor_...` a sweep factor's level
+(`factor_crack_depth_pct` for `crack.depth_pct`); `est_...` an estimate and
+`error_...` estimate minus truth. results.csv uses the same names, so rows
+join on `case_id` and no name means two things.
 """
 
 import argparse
@@ -27,8 +33,9 @@ import sys
 from pathlib import Path
 
 # Manifest columns that are the run's true crack and its 2X resonance.
-TRUTH = ["crack_model", "depth_pct", "location_mm", "resonance_2x_hz", "peak_2x_rad"]
-TEXT = {"case_id", "file", "sha256", "crack_model"}
+TRUTH = ["truth_crack_model", "truth_depth_pct", "truth_location_mm",
+         "truth_resonance_2x_hz", "truth_peak_2x_rad"]
+TEXT = {"case_id", "file", "sha256", "truth_crack_model"}
 # What a diagnosis adds, under these names whichever file it came from.
 DIAGNOSIS = ["detected", "est_depth_pct", "est_location_mm", "error_depth_pp", "error_location_mm"]
 
@@ -54,23 +61,19 @@ def sha256(path):
 
 
 def read_diagnoses(path):
-    """{recording file name: the DIAGNOSIS columns} from results.csv or *.json."""
+    """{case id: the DIAGNOSIS columns} from results.csv or *.json."""
     path, out = Path(path), {}
-    if path.is_file():  # crackdiag score's results.csv
+    if path.is_file():  # crackdiag score's results.csv: the same column names
         with open(path, newline="") as f:
             for r in csv.DictReader(f):
-                out[Path(r["file"]).name] = {
-                    "detected": value(r["detected"]), "est_depth_pct": value(r["depth_pct"]),
-                    "est_location_mm": value(r["location_mm"]),
-                    "error_depth_pp": value(r["depth_error_pp"]),
-                    "error_location_mm": value(r["location_error_mm"])}
+                out[r["case_id"]] = {k: value(r[k]) for k in DIAGNOSIS}
         return out
     for j in sorted(path.glob("*.json")):  # crackdiag diagnose --json, one per run
         d = json.loads(j.read_text())
         if not isinstance(d, dict) or "file" not in d or "detected" not in d:
             continue  # some other JSON file (a shard's card, say), not a diagnosis
         estimate, error = d.get("estimate") or {}, d.get("error") or {}
-        out[Path(d["file"]).name] = {
+        out[Path(d["file"]).stem] = {
             "detected": d.get("detected"), "est_depth_pct": estimate.get("depth_pct"),
             "est_location_mm": estimate.get("location_mm"),
             "error_depth_pp": error.get("depth_pp"), "error_location_mm": error.get("location_mm"),
@@ -84,18 +87,19 @@ def load_dataset(directory, diagnoses=None, verify=False):
     """The rows of DIRECTORY/manifest.csv, with diagnoses and sha256 checks.
 
     Returns (rows, factor column names). A factor is a scenario key the sweep
-    varied, e.g. "noise.tilt_rad_rms": the manifest names it by its dotted key.
+    varied, e.g. "noise.tilt_rad_rms": the manifest's column for it is
+    "factor_noise_tilt_rad_rms".
     """
     directory = Path(directory)
     with open(directory / "manifest.csv", newline="") as f:
         reader = csv.DictReader(f)
-        factors = [c for c in reader.fieldnames if "." in c]
+        factors = [c for c in reader.fieldnames if c.startswith("factor_")]
         # Names and hashes stay text (a hex digest can look like a number).
         rows = [{k: v if k in TEXT else value(v) for k, v in r.items()} for r in reader]
     found = read_diagnoses(diagnoses) if diagnoses else {}
     for r in rows:
         r.update({k: None for k in DIAGNOSIS})
-        r.update(found.get(Path(r["file"]).name, {}))
+        r.update(found.get(r["case_id"], {}))
         if verify:
             file = directory / r["file"]
             r["sha256_ok"] = sha256(file) == r["sha256"] if file.is_file() else "missing"

@@ -104,7 +104,7 @@ struct ScoreArgs {
     /// Worker threads [default: all cores]
     #[arg(long)]
     jobs: Option<usize>,
-    /// Score these estimates (JSON lines: file or case_id, depth_pct, location_mm[, detected]) instead of diagnosing
+    /// Score these estimates (JSON lines: file or case_id, est_depth_pct, est_location_mm[, detected]) instead of diagnosing
     #[arg(long, value_name = "FILE.jsonl")]
     estimates: Option<PathBuf>,
     /// Depth tolerance [pp of diameter]
@@ -236,6 +236,26 @@ fn run_score(a: ScoreArgs) -> anyhow::Result<ExitCode> {
         .as_ref()
         .map(|p| score::read_estimates(p))
         .transpose()?;
+    if let Some(ext) = &external {
+        let names: Vec<String> = files.iter().map(|f| name_of(f)).collect();
+        let missing = ext.check(&names)?;
+        if !missing.is_empty() {
+            const SHOWN: usize = 10;
+            let more = missing.len().saturating_sub(SHOWN);
+            eprintln!(
+                "note: {} of {} recordings have no estimate in {} and count as misses: {}{}",
+                missing.len(),
+                names.len(),
+                ext.path,
+                missing[..missing.len().min(SHOWN)].join(", "),
+                if more > 0 {
+                    format!(" and {more} more (all listed in the report)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -312,7 +332,7 @@ fn score_one(
     f: &Path,
     name: &str,
     opts: &Options,
-    external: Option<&std::collections::BTreeMap<String, score::ExternalEstimate>>,
+    external: Option<&score::Estimates>,
     tol: &Tolerance,
 ) -> FileScore {
     let rec = match Recording::open(f) {
@@ -339,11 +359,8 @@ fn score_one(
         Err(e) => return score::failed(name, noise, None, e.to_string()),
     };
     if let Some(ext) = external {
-        let stem = Path::new(name)
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        return score::score_external(name, noise, shaft_mm, &truth, ext.get(&stem), tol);
+        let e = ext.by_case.get(&score::case_id(name));
+        return score::score_external(name, noise, shaft_mm, &truth, e, tol);
     }
     match diagnose::diagnose(f, opts) {
         Ok((d, _)) => score::score_diagnosis(&d, name, shaft_mm, tol),

@@ -383,7 +383,10 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
         );
     }
     for r in &s.replaced {
-        eprintln!("note: {} did not verify ({}): written again", r.file, r.why);
+        eprintln!(
+            "note: {} did not verify, so it was written again: {}",
+            r.file, r.why
+        );
     }
     println!(
         "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}{}",

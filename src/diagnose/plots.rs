@@ -276,7 +276,7 @@ pub fn score_plots(r: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut depths: Vec<f64> = r
         .files
         .iter()
-        .filter(|f| f.truth_model != "none")
+        .filter(|f| f.truth_crack_model != "none")
         .map(|f| f.truth_depth_pct)
         .collect();
     depths.sort_by(f64::total_cmp);
@@ -288,15 +288,17 @@ pub fn score_plots(r: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut by_noise: std::collections::BTreeMap<u64, (usize, usize, Vec<f64>, Vec<f64>)> =
             Default::default();
         for f in r.files.iter().filter(|f| {
-            f.truth_depth_pct == depth && f.truth_model != "none" && positive(f.noise_rad_rms)
+            f.truth_depth_pct == depth
+                && f.truth_crack_model != "none"
+                && positive(f.noise_tilt_rad_rms)
         }) {
-            let e = by_noise.entry(f.noise_rad_rms.to_bits()).or_default();
+            let e = by_noise.entry(f.noise_tilt_rad_rms.to_bits()).or_default();
             e.0 += 1;
             e.1 += usize::from(f.within_tolerance);
-            if let Some(x) = f.depth_error_pp {
+            if let Some(x) = f.error_depth_pp {
                 e.2.push(x.abs());
             }
-            if let Some(x) = f.location_error_mm {
+            if let Some(x) = f.error_location_mm {
                 e.3.push(x.abs());
             }
         }
@@ -337,8 +339,8 @@ pub fn score_plots(r: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
         points: r
             .by_noise
             .iter()
-            .filter(|x| positive(x.noise_rad_rms) && x.detection_rate.is_finite())
-            .map(|x| (x.noise_rad_rms, 100.0 * x.detection_rate))
+            .filter(|x| positive(x.noise_tilt_rad_rms) && x.detection_rate.is_finite())
+            .map(|x| (x.noise_tilt_rad_rms, 100.0 * x.detection_rate))
             .collect(),
         style: SeriesStyle::Dashed,
     };

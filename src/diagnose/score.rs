@@ -33,20 +33,28 @@ impl Tolerance {
     }
 }
 
-/// One file's outcome.
+/// One file's outcome: a row of `results.csv`. Its column names mean what
+/// they mean in a dataset's `manifest.csv` (`case_id`, `file`, `truth_...`,
+/// `noise_tilt_rad_rms`, from the recording's metadata), with `est_...` for
+/// the estimate and `error_...` for estimate minus truth, so the two tables
+/// join on `case_id` and no name stands for two things.
 #[derive(Debug, Clone, Serialize)]
 pub struct FileScore {
+    /// The recording's file stem: a dataset's case id.
+    pub case_id: String,
     pub file: String,
-    pub noise_rad_rms: f64,
-    pub shaft_length_mm: f64,
-    pub truth_model: String,
+    /// The probe noise the recording states (`noise.tilt_rad_rms`).
+    pub noise_tilt_rad_rms: f64,
+    /// The shaft length the recording states (`rig.shaft_length_mm`).
+    pub rig_shaft_length_mm: f64,
+    pub truth_crack_model: String,
     pub truth_depth_pct: f64,
     pub truth_location_mm: f64,
     pub detected: bool,
-    pub depth_pct: Option<f64>,
-    pub location_mm: Option<f64>,
-    pub depth_error_pp: Option<f64>,
-    pub location_error_mm: Option<f64>,
+    pub est_depth_pct: Option<f64>,
+    pub est_location_mm: Option<f64>,
+    pub error_depth_pp: Option<f64>,
+    pub error_location_mm: Option<f64>,
     pub within_tolerance: bool,
     pub ambiguous: bool,
     /// Why a file could not be diagnosed (then it counts as a miss).
@@ -55,8 +63,15 @@ pub struct FileScore {
 
 impl FileScore {
     fn cracked(&self) -> bool {
-        self.truth_model != "none"
+        self.truth_crack_model != "none"
     }
+}
+
+/// The case id of a recording: its file stem.
+pub fn case_id(name: &str) -> String {
+    Path::new(name)
+        .file_stem()
+        .map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned())
 }
 
 /// Scores one diagnosis (which must carry the truth).
@@ -102,17 +117,18 @@ fn from_parts(
         !detected
     };
     FileScore {
+        case_id: case_id(name),
         file: name.to_string(),
-        noise_rad_rms: noise,
-        shaft_length_mm: shaft_mm,
-        truth_model: model.to_string(),
+        noise_tilt_rad_rms: noise,
+        rig_shaft_length_mm: shaft_mm,
+        truth_crack_model: model.to_string(),
         truth_depth_pct: depth,
         truth_location_mm: location,
         detected,
-        depth_pct: est.map(|e| e.0),
-        location_mm: est.map(|e| e.1),
-        depth_error_pp: de,
-        location_error_mm: le,
+        est_depth_pct: est.map(|e| e.0),
+        est_location_mm: est.map(|e| e.1),
+        error_depth_pp: de,
+        error_location_mm: le,
         within_tolerance: within,
         ambiguous,
         failure: None,
@@ -144,9 +160,14 @@ pub fn failed(name: &str, noise: f64, truth: Option<&super::Truth>, why: String)
 /// One row of the summary by noise level (or by crack and noise level).
 #[derive(Debug, Clone, Serialize)]
 pub struct SummaryRow {
+    /// The true crack of a by-crack row (none in a by-noise row).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub crack: Option<String>,
-    pub noise_rad_rms: f64,
+    pub truth_crack_model: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth_depth_pct: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth_location_mm: Option<f64>,
+    pub noise_tilt_rad_rms: f64,
     pub files: usize,
     pub cracked: usize,
     /// Cracked files detected / cracked files.
@@ -161,7 +182,25 @@ pub struct SummaryRow {
     pub failures: usize,
 }
 
-fn summarise(crack: Option<String>, noise: f64, rows: &[&FileScore]) -> SummaryRow {
+impl SummaryRow {
+    /// The crack of a by-crack row, e.g. `gfc 40% at 6.35 mm` (empty in a
+    /// by-noise row).
+    pub fn crack_label(&self) -> String {
+        match (
+            &self.truth_crack_model,
+            self.truth_depth_pct,
+            self.truth_location_mm,
+        ) {
+            (Some(m), Some(d), Some(l)) => format!("{m} {d}% at {l} mm"),
+            _ => String::new(),
+        }
+    }
+}
+
+/// A true crack: model, depth [%], location [mm].
+type Crack = (String, f64, f64);
+
+fn summarise(crack: Option<Crack>, noise: f64, rows: &[&FileScore]) -> SummaryRow {
     let cracked: Vec<&&FileScore> = rows.iter().filter(|r| r.cracked()).collect();
     let clean: Vec<&&FileScore> = rows.iter().filter(|r| !r.cracked()).collect();
     let share = |n: usize, of: usize| {
@@ -180,14 +219,16 @@ fn summarise(crack: Option<String>, noise: f64, rows: &[&FileScore]) -> SummaryR
         }
     };
     SummaryRow {
-        crack,
-        noise_rad_rms: noise,
+        truth_crack_model: crack.as_ref().map(|c| c.0.clone()),
+        truth_depth_pct: crack.as_ref().map(|c| c.1),
+        truth_location_mm: crack.as_ref().map(|c| c.2),
+        noise_tilt_rad_rms: noise,
         files: rows.len(),
         cracked: cracked.len(),
         detection_rate: share(cracked.iter().filter(|r| r.detected).count(), cracked.len()),
         false_alarm_rate: share(clean.iter().filter(|r| r.detected).count(), clean.len()),
-        depth_mae_pp: mae(|r| r.depth_error_pp),
-        location_mae_mm: mae(|r| r.location_error_mm),
+        depth_mae_pp: mae(|r| r.error_depth_pp),
+        location_mae_mm: mae(|r| r.error_location_mm),
         within_tolerance: share(
             cracked.iter().filter(|r| r.within_tolerance).count(),
             cracked.len(),
@@ -220,11 +261,15 @@ pub struct Report {
     /// For each truth depth: the noise levels between which the share
     /// within tolerance first falls below one half.
     pub breakdown: Vec<Breakdown>,
+    /// Scoring an estimates file: the recordings it has no estimate for
+    /// (each counted as a miss).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub without_estimate: Option<Vec<String>>,
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Breakdown {
-    pub depth_pct: f64,
+    pub truth_depth_pct: f64,
     /// Highest noise level at which diagnosis still works (share >= 1/2), if any.
     pub works_up_to_rad_rms: Option<f64>,
     /// Lowest noise level at which it no longer does, if any.
@@ -237,14 +282,17 @@ pub fn report(mut files: Vec<FileScore>, tol: Tolerance) -> Report {
     let mut by_noise: BTreeMap<u64, Vec<&FileScore>> = BTreeMap::new();
     let mut by_crack: BTreeMap<(String, u64, u64, u64), Vec<&FileScore>> = BTreeMap::new();
     for f in &files {
-        by_noise.entry(key(f.noise_rad_rms)).or_default().push(f);
+        by_noise
+            .entry(key(f.noise_tilt_rad_rms))
+            .or_default()
+            .push(f);
         if f.cracked() {
             by_crack
                 .entry((
-                    f.truth_model.clone(),
+                    f.truth_crack_model.clone(),
                     key(f.truth_depth_pct),
                     key(f.truth_location_mm),
-                    key(f.noise_rad_rms),
+                    key(f.noise_tilt_rad_rms),
                 ))
                 .or_default()
                 .push(f);
@@ -257,8 +305,8 @@ pub fn report(mut files: Vec<FileScore>, tol: Tolerance) -> Report {
     let crack_rows: Vec<SummaryRow> = by_crack
         .iter()
         .map(|((m, d, l, n), v)| {
-            let label = format!("{m} {}% at {} mm", f64::from_bits(*d), f64::from_bits(*l));
-            summarise(Some(label), f64::from_bits(*n), v)
+            let crack = (m.clone(), f64::from_bits(*d), f64::from_bits(*l));
+            summarise(Some(crack), f64::from_bits(*n), v)
         })
         .collect();
     // Breakdown per truth depth, over all locations.
@@ -267,7 +315,7 @@ pub fn report(mut files: Vec<FileScore>, tol: Tolerance) -> Report {
         by_depth
             .entry(key(f.truth_depth_pct))
             .or_default()
-            .entry(key(f.noise_rad_rms))
+            .entry(key(f.noise_tilt_rad_rms))
             .or_default()
             .push(f);
     }
@@ -285,18 +333,29 @@ pub fn report(mut files: Vec<FileScore>, tol: Tolerance) -> Report {
                 }
             }
             Breakdown {
-                depth_pct: f64::from_bits(*d),
+                truth_depth_pct: f64::from_bits(*d),
                 works_up_to_rad_rms: works,
                 fails_from_rad_rms: fails,
             }
         })
         .collect();
+    let without_estimate = files
+        .iter()
+        .any(|f| f.failure.as_deref() == Some(NO_ESTIMATE))
+        .then(|| {
+            files
+                .iter()
+                .filter(|f| f.failure.as_deref() == Some(NO_ESTIMATE))
+                .map(|f| f.file.clone())
+                .collect()
+        });
     Report {
         tolerance: tol,
         files,
         by_noise: noise_rows,
         by_crack: crack_rows,
         breakdown,
+        without_estimate,
     }
 }
 
@@ -334,13 +393,25 @@ impl Report {
             t.depth_pp,
             t.location_pct
         ));
+        if let Some(missing) = self.without_estimate.as_ref().filter(|m| !m.is_empty()) {
+            o.push_str("## Recordings without an estimate\n\n");
+            o.push_str(&format!(
+                "{} of {} recordings have no estimate in the estimates file; each counts as a miss:\n\n",
+                missing.len(),
+                self.files.len()
+            ));
+            for m in missing {
+                o.push_str(&format!("- {m}\n"));
+            }
+            o.push('\n');
+        }
         o.push_str("## By noise level\n\n");
         o.push_str("| noise [rad RMS] | files | detection rate | false alarms | depth MAE [pp] | location MAE [mm] | within tolerance | ambiguous |\n");
         o.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|\n");
         for r in &self.by_noise {
             o.push_str(&format!(
                 "| {:.0e} | {} | {} | {} | {} | {} | {} | {} |\n",
-                r.noise_rad_rms,
+                r.noise_tilt_rad_rms,
                 r.files,
                 pct(r.detection_rate),
                 pct(r.false_alarm_rate),
@@ -356,8 +427,8 @@ impl Report {
         for r in &self.by_crack {
             o.push_str(&format!(
                 "| {} | {:.0e} | {} | {} | {} | {} | {} | {} |\n",
-                r.crack.as_deref().unwrap_or(""),
-                r.noise_rad_rms,
+                r.crack_label(),
+                r.noise_tilt_rad_rms,
                 r.files,
                 pct(r.detection_rate),
                 num(r.depth_mae_pp, 2),
@@ -371,21 +442,26 @@ impl Report {
             let line = match (b.works_up_to_rad_rms, b.fails_from_rad_rms) {
                 (Some(w), Some(f)) => format!(
                     "- {} % cracks: within tolerance in at least half the runs up to {:.0e} rad RMS, not from {:.0e} rad RMS on.\n",
-                    b.depth_pct, w, f
+                    b.truth_depth_pct, w, f
                 ),
                 (Some(w), None) => format!(
                     "- {} % cracks: within tolerance in at least half the runs at every level tested (up to {:.0e} rad RMS).\n",
-                    b.depth_pct, w
+                    b.truth_depth_pct, w
                 ),
                 (None, Some(f)) => format!(
                     "- {} % cracks: not within tolerance in half the runs even at the lowest level tested ({:.0e} rad RMS).\n",
-                    b.depth_pct, f
+                    b.truth_depth_pct, f
                 ),
                 (None, None) => String::new(),
             };
             o.push_str(&line);
         }
-        let failures: Vec<&FileScore> = self.files.iter().filter(|f| f.failure.is_some()).collect();
+        // Those without an estimate are listed above.
+        let failures: Vec<&FileScore> = self
+            .files
+            .iter()
+            .filter(|f| f.failure.is_some() && f.failure.as_deref() != Some(NO_ESTIMATE))
+            .collect();
         if !failures.is_empty() {
             o.push_str("\n## Files that could not be diagnosed\n\n");
             for f in failures {
@@ -400,7 +476,9 @@ impl Report {
     }
 }
 
-/// One line of an estimates file from another pipeline.
+/// One line of an estimates file from another pipeline, named as in
+/// `results.csv` (`est_depth_pct`, `est_location_mm`; `depth_pct` and
+/// `location_mm` are read too).
 #[derive(Debug, Clone, Deserialize)]
 pub struct ExternalEstimate {
     /// The recording's file name (or path), or its case id (file stem).
@@ -410,27 +488,36 @@ pub struct ExternalEstimate {
     pub case_id: Option<String>,
     #[serde(default)]
     pub detected: Option<bool>,
-    pub depth_pct: Option<f64>,
-    pub location_mm: Option<f64>,
+    #[serde(default, alias = "depth_pct")]
+    pub est_depth_pct: Option<f64>,
+    #[serde(default, alias = "location_mm")]
+    pub est_location_mm: Option<f64>,
     #[serde(default)]
     pub ambiguous: Option<bool>,
+    /// Its line in the file, from 1.
+    #[serde(skip)]
+    pub line: usize,
 }
 
 impl ExternalEstimate {
     /// The case id this estimate is for: the file stem or the given id.
     pub fn case(&self) -> Option<String> {
-        self.case_id.clone().or_else(|| {
-            self.file.as_ref().and_then(|f| {
-                Path::new(f)
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-            })
-        })
+        self.case_id
+            .clone()
+            .or_else(|| self.file.as_deref().map(case_id))
     }
 }
 
+/// The estimates of a JSON-lines file, by case id.
+#[derive(Debug, Clone)]
+pub struct Estimates {
+    /// The file, as named on the command line.
+    pub path: String,
+    pub by_case: BTreeMap<String, ExternalEstimate>,
+}
+
 /// Reads a JSON-lines estimates file; errors name the line.
-pub fn read_estimates(path: &Path) -> Result<BTreeMap<String, ExternalEstimate>> {
+pub fn read_estimates(path: &Path) -> Result<Estimates> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut out = BTreeMap::new();
     for (i, line) in text.lines().enumerate() {
@@ -438,23 +525,81 @@ pub fn read_estimates(path: &Path) -> Result<BTreeMap<String, ExternalEstimate>>
             continue;
         }
         let ctx = || format!("{} line {}", path.display(), i + 1);
-        let e: ExternalEstimate = serde_json::from_str(line).map_err(|e| Error::Parse {
+        let mut e: ExternalEstimate = serde_json::from_str(line).map_err(|e| Error::Parse {
             context: ctx(),
-            message: format!("not an estimate object ({{\"file\" or \"case_id\", \"depth_pct\", \"location_mm\"}}): {e}"),
+            message: format!("not an estimate object ({{\"file\" or \"case_id\", \"est_depth_pct\", \"est_location_mm\"}}): {e}"),
         })?;
+        e.line = i + 1;
         let case = e.case().ok_or_else(|| Error::Parse {
             context: ctx(),
             message: "an estimate needs \"file\" or \"case_id\"".into(),
         })?;
-        if out.insert(case.clone(), e).is_some() {
+        if let Some(first) = out.insert(case.clone(), e) {
             return Err(Error::Parse {
                 context: ctx(),
-                message: format!("a second estimate for {case}"),
+                message: format!(
+                    "a second estimate for {case} (the first is on line {})",
+                    first.line
+                ),
             });
         }
     }
-    Ok(out)
+    Ok(Estimates {
+        path: path.display().to_string(),
+        by_case: out,
+    })
 }
+
+impl Estimates {
+    /// Checks the estimates against the recordings to score (their file
+    /// names): an estimate for a recording that is not among them is an
+    /// error naming its line (a typo or another dataset's file, which
+    /// would otherwise be dropped unseen). Gives the recordings that have
+    /// no estimate, in order.
+    pub fn check(&self, recordings: &[String]) -> Result<Vec<String>> {
+        let mut ids: BTreeMap<String, &str> = BTreeMap::new();
+        for r in recordings {
+            if let Some(other) = ids.insert(case_id(r), r) {
+                return Err(Error::Model(format!(
+                    "two recordings to score, {other} and {r}, have the case id {}: an estimate \
+                     could mean either; score them separately",
+                    case_id(r)
+                )));
+            }
+        }
+        let mut unknown: Vec<&ExternalEstimate> = self
+            .by_case
+            .iter()
+            .filter(|(case, _)| !ids.contains_key(*case))
+            .map(|(_, e)| e)
+            .collect();
+        unknown.sort_by_key(|e| e.line);
+        if let Some(first) = unknown.first() {
+            let more = match unknown.len() - 1 {
+                0 => String::new(),
+                1 => format!(" (and line {})", unknown[1].line),
+                n => format!(" (and {n} more lines, from line {})", unknown[1].line),
+            };
+            return Err(Error::Parse {
+                context: format!("{} line {}", self.path, first.line),
+                message: format!(
+                    "an estimate for {}, which is not among the {} recordings to score{more}: \
+                     check the name, or score the dataset it belongs to",
+                    first.case().unwrap_or_default(),
+                    recordings.len()
+                ),
+            });
+        }
+        Ok(recordings
+            .iter()
+            .filter(|r| !self.by_case.contains_key(&case_id(r)))
+            .cloned()
+            .collect())
+    }
+}
+
+/// The failure of a recording the estimates file says nothing of.
+const NO_ESTIMATE: &str = "no estimate for this recording in the estimates file";
 
 /// Scores an external estimate against a file's truth. A missing `detected`
 /// means detected when a depth is given.
@@ -466,7 +611,7 @@ pub fn score_external(
     e: Option<&ExternalEstimate>,
     tol: &Tolerance,
 ) -> FileScore {
-    let est = e.and_then(|e| e.depth_pct.zip(e.location_mm));
+    let est = e.and_then(|e| e.est_depth_pct.zip(e.est_location_mm));
     let detected = e.is_some_and(|e| e.detected.unwrap_or(est.is_some()));
     let mut s = from_parts(
         name,
@@ -481,7 +626,7 @@ pub fn score_external(
         tol,
     );
     if e.is_none() {
-        s.failure = Some("no estimate for this file".into());
+        s.failure = Some(NO_ESTIMATE.into());
     }
     s
 }

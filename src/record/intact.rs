@@ -33,7 +33,7 @@ pub fn check(bytes: &[u8]) -> std::result::Result<(), Damage> {
     let mut fed = 0usize;
     let (mut data_crc, mut summary_crc) = (None, None);
     while let Some(event) = reader.next_event() {
-        let event = event.map_err(|e| format!("{e} (read up to byte {fed})"))?;
+        let event = event.map_err(|e| format!("{e}, within its first {fed} bytes"))?;
         match event {
             LinearReadEvent::ReadRequest(want) => {
                 let n = want.min(bytes.len() - fed);
@@ -48,7 +48,7 @@ pub fn check(bytes: &[u8]) -> std::result::Result<(), Damage> {
                     Ok(Record::DataEnd(d)) => data_crc = Some(d.data_section_crc),
                     Ok(Record::Footer(f)) => summary_crc = Some(f.summary_crc),
                     Ok(_) => {}
-                    Err(e) => return Err(format!("{e} (read up to byte {fed})")),
+                    Err(e) => return Err(format!("{e}, within its first {fed} bytes")),
                 }
             }
             LinearReadEvent::Record { .. } => {}

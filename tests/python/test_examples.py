@@ -63,6 +63,14 @@ TRUTH_HZ, TRUTH_REL = 2e-3, 5e-3
 WORK = None  # the module's temporary directory, with every fixture in it
 
 
+def cell(text):
+    """A CSV cell as the number it spells, or as text."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def run(*args, check=True):
     p = subprocess.run([str(a) for a in args], cwd=ROOT, capture_output=True, text=True)
     if check and p.returncode != 0:
@@ -187,18 +195,21 @@ class DatasetScript(unittest.TestCase):
         self.assertEqual(len(rows), len(self.manifest))
         self.assertEqual(len(rows), 8)
         with open(report / "results.csv", newline="") as f:
-            scored = {r["file"]: r for r in csv.DictReader(f)}
+            scored = {r["case_id"]: r for r in csv.DictReader(f)}
         for row, m in zip(rows, self.manifest):
             self.assertEqual(row["case_id"], m["case_id"])
-            self.assertEqual(row["crack_model"], m["crack_model"])
-            for key in ("depth_pct", "location_mm", "resonance_2x_hz", "peak_2x_rad",
-                        "crack.depth_pct", "noise.tilt_rad_rms"):
+            self.assertEqual(row["truth_crack_model"], m["truth_crack_model"])
+            for key in ("truth_depth_pct", "truth_location_mm", "truth_resonance_2x_hz",
+                        "truth_peak_2x_rad", "factor_crack_depth_pct", "factor_noise_tilt_rad_rms"):
                 self.assertEqual(row[key], float(m[key]), key)
             self.assertIs(row["sha256_ok"], True)
-            s = scored[m["file"]]
+            s = scored[m["case_id"]]
             self.assertIs(row["detected"], s["detected"] == "true")
-            self.assertEqual(row["est_depth_pct"], float(s["depth_pct"]))
-            self.assertEqual(row["error_location_mm"], float(s["location_error_mm"]))
+            self.assertEqual(row["est_depth_pct"], float(s["est_depth_pct"]))
+            self.assertEqual(row["error_location_mm"], float(s["error_location_mm"]))
+            # What both tables hold, they hold alike.
+            for key in ("file", "truth_depth_pct", "truth_location_mm", "noise_tilt_rad_rms"):
+                self.assertEqual(cell(m[key]), cell(s[key]), key)
         # The printed table: a header, a rule, then one line per run in order.
         lines = self.table(self.data, "--diagnoses", report / "results.csv").stdout.splitlines()
         self.assertEqual(len(lines), 2 + len(self.manifest))
