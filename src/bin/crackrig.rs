@@ -81,8 +81,8 @@ struct SweepArgs {
     /// Join the shard manifests of the output directory into manifest.csv and DATASET.md
     #[arg(long, conflicts_with = "verify")]
     merge: bool,
-    /// Check a dataset directory: every file of its manifest.csv present with its sha256, and
-    /// every .mcap listed
+    /// Check a dataset directory: every file of its manifest.csv and DATASET.md present with its
+    /// sha256, the two agreeing, and every .mcap listed
     #[arg(long, value_name = "DIR", conflicts_with = "output")]
     verify: Option<PathBuf>,
 }

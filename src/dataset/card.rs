@@ -902,7 +902,7 @@ pub fn render(spec: &CardSpec, files: &[FileHash], manifest_sha256: &str) -> Str
         "crackdiag diagnose DIR/CASE_ID.mcap --json      # crack depth and location from the probes alone"
     );
     w!(
-        "crackdiag score DIR                             # diagnose every recording, score against manifest.csv"
+        "crackdiag score DIR -o REPORT_DIR               # diagnose every recording, score against its truth"
     );
     w!("```");
     w!();
