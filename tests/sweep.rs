@@ -94,8 +94,8 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
     let reference = contents(&one);
     assert_eq!(
         reference.len(),
-        6,
-        "four recordings, the manifest and the card"
+        8,
+        "four recordings, the manifest, the card, the sweep file and its base"
     );
     assert!(
         reference == contents(&two),
@@ -117,16 +117,18 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
         "case_id",
         "file",
         "sha256",
-        "depth_pct",
-        "resonance_2x_hz",
-        "crack.depth_pct",
-        "noise.tilt_rad_rms",
+        "truth_depth_pct",
+        "truth_resonance_2x_hz",
+        "noise_tilt_rad_rms",
+        "factor_crack_depth_pct",
+        "factor_noise_tilt_rad_rms",
     ] {
         assert!(
             header.split(',').any(|c| c == col),
             "{col} missing from {header}"
         );
     }
+    assert!(!header.contains('.'), "a column name with a dot: {header}");
     assert_eq!(manifest.lines().count(), 5);
 
     // Interrupted: one file lost, one cut short. A rerun rewrites exactly those.
@@ -171,6 +173,20 @@ fn job_count_resume_and_shards_give_the_same_dataset() {
     ]);
     // A shard cannot write the card: it lacks the other shards' hashes.
     assert!(!sharded.join("DATASET.md").exists());
+    // A damaged recording of shard 1 is rewritten by a rerun of shard 1,
+    // checked against that shard's manifest.
+    let victim = sharded.join(&files[2].0);
+    flip(&victim, files[2].1.len() / 2);
+    let (out, notes) = sweep_with_notes("fixtures/tiny-sweep.toml", &sharded, &["--shard", "1/2"]);
+    assert!(
+        out.contains("2 cases (1 written, 1 already complete)"),
+        "{out}"
+    );
+    assert!(notes.contains(&files[2].0), "{notes}");
+    // Shards run elsewhere may send only their recordings and manifests:
+    // the merge writes the sweep file and base from the shards' specs.
+    std::fs::remove_file(sharded.join("sweep.toml")).unwrap();
+    std::fs::remove_file(sharded.join("tiny-gfc.toml")).unwrap();
     crackrig(&["sweep", "--merge", "-o", s]);
     let merged: Vec<_> = contents(&sharded)
         .into_iter()
@@ -209,8 +225,8 @@ fn card_lists_every_factor_level_and_hash() {
         crackrig::scenario::Sweep::from_file(Path::new("fixtures/tiny-sweep.toml")).unwrap();
     assert!(card.starts_with("# Dataset `tiny-sweep`\n"), "{card}");
     assert!(card.contains(&format!("crackrig {}", env!("CARGO_PKG_VERSION"))));
-    assert!(card.contains("crackrig sweep fixtures/tiny-sweep.toml --out DIR"));
-    assert!(card.contains("`fixtures/tiny-gfc.toml`"));
+    assert!(card.contains("crackrig sweep sweep.toml --out DIR"));
+    assert!(card.contains("| base scenario | `tiny-gfc.toml` |"));
     // Nothing tied to this machine or this run.
     let here = std::env::current_dir().unwrap();
     for tied in [dir.to_str().unwrap(), here.to_str().unwrap()] {
@@ -231,9 +247,11 @@ fn card_lists_every_factor_level_and_hash() {
     // The seed policy, the truth columns and the layout are there.
     assert!(card.contains("every case has the seed 7"), "{card}");
     for needle in [
-        "`resonance_2x_hz` | Hz",
-        "`peak_2x_rad` | rad",
-        "`location_mm` | mm",
+        "`truth_resonance_2x_hz` | Hz",
+        "`truth_peak_2x_rad` | rad",
+        "`truth_location_mm` | mm",
+        "`noise_tilt_rad_rms` | rad RMS",
+        "| `crack.depth_pct` | `factor_crack_depth_pct` | % |",
         "`/rig/probes` | `crackrig.v1.ProbeBlock`",
         "`/truth/crack` | `crackrig.v1.TruthCrack`",
         "`probe_a` | V",
@@ -253,13 +271,9 @@ fn card_lists_every_factor_level_and_hash() {
                 .then(|| (file.to_string(), hash.to_string()))
         })
         .collect();
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".mcap"))
-        .collect();
-    files.sort();
+    let mut files = recordings(dir);
     assert_eq!(files.len(), 4);
+    files.extend(["sweep.toml", "tiny-gfc.toml", "manifest.csv"].map(String::from));
     assert_eq!(
         listed.iter().map(|l| l.0.clone()).collect::<Vec<_>>(),
         files
@@ -272,6 +286,9 @@ fn card_lists_every_factor_level_and_hash() {
     for (file, hash) in &listed {
         let actual = sha256_hex(&std::fs::read(dir.join(file)).unwrap());
         assert_eq!(*hash, actual, "{file}");
+        if !file.ends_with(".mcap") {
+            continue;
+        }
         let row = rows.iter().find(|r| &r[file_col] == file).unwrap();
         assert_eq!(&row[sha_col], hash, "{file} in manifest.csv");
     }
@@ -319,9 +336,50 @@ fn verify_finds_changed_missing_and_unlisted_recordings() {
     sweep_into(dir, &[]);
     let out = crackrig(&["sweep", "--verify", d]);
     assert!(
-        out.contains("4 of 4 listed recordings match manifest.csv; no unlisted recordings"),
+        out.contains(
+            "4 of 4 listed recordings match manifest.csv, 3 of 3 other files (sweep.toml, \
+             tiny-gfc.toml, manifest.csv) match DATASET.md; no unlisted recordings"
+        ),
         "{out}"
     );
+
+    // A changed copy of the sweep file, base scenario or manifest.
+    for other in ["sweep.toml", "tiny-gfc.toml", "manifest.csv"] {
+        let path = dir.join(other);
+        let good = std::fs::read(&path).unwrap();
+        let mut bad = good.clone();
+        bad.extend_from_slice(b"\n");
+        std::fs::write(&path, &bad).unwrap();
+        let e = crackrig_fails(&["sweep", "--verify", d]);
+        assert!(
+            e.lines().any(|l| l.starts_with("mismatch")
+                && l.contains(other)
+                && l.contains(&sha256_hex(&bad))
+                && l.ends_with("in DATASET.md")),
+            "{other}: {e}"
+        );
+        std::fs::write(&path, &good).unwrap();
+    }
+    // A card whose hash of a recording is not the manifest's.
+    let card_path = dir.join("DATASET.md");
+    let card = std::fs::read_to_string(&card_path).unwrap();
+    let first = sha256_hex(&std::fs::read(dir.join("c0000-depth20-noise0-r0.mcap")).unwrap());
+    std::fs::write(&card_path, card.replace(&first, &"1".repeat(64))).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("card") && l.contains("c0000-depth20-noise0-r0.mcap")),
+        "{e}"
+    );
+    std::fs::remove_file(&card_path).unwrap();
+    let e = crackrig_fails(&["sweep", "--verify", d]);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("missing") && l.contains("DATASET.md")),
+        "{e}"
+    );
+    std::fs::write(&card_path, card).unwrap();
+    crackrig(&["sweep", "--verify", d]);
 
     let victim = "c0001-depth20-noise1e-5-r0.mcap";
     let path = dir.join(victim);
@@ -341,7 +399,10 @@ fn verify_finds_changed_missing_and_unlisted_recordings() {
         line.contains(&sha256_hex(&good)) && line.contains(&sha256_hex(&bad)),
         "both hashes: {line}"
     );
-    assert!(e.contains("does not match its manifest: 1 problem"), "{e}");
+    assert!(
+        e.contains("does not match its manifest and card: 1 problem"),
+        "{e}"
+    );
     std::fs::write(&path, &good).unwrap();
     crackrig(&["sweep", "--verify", d]);
 
@@ -375,4 +436,252 @@ fn verify_finds_changed_missing_and_unlisted_recordings() {
         root.path().join("nope").to_str().unwrap(),
     ]);
     assert!(e.contains("nope") && e.contains("no such directory"), "{e}");
+}
+
+/// Flips one bit of the file at byte `at`.
+fn flip(path: &Path, at: usize) {
+    let mut b = std::fs::read(path).unwrap();
+    b[at] ^= 0x01;
+    std::fs::write(path, b).unwrap();
+}
+
+/// Byte offset of the middle of the first top-level record with `opcode`
+/// (MCAP framing: opcode u8 and length u64 LE after the 8-byte magic).
+fn middle_of_record(path: &Path, opcode: u8) -> usize {
+    let b = std::fs::read(path).unwrap();
+    let mut at = 8;
+    loop {
+        let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+        if b[at] == opcode {
+            return at + 9 + len / 2;
+        }
+        assert!(b[at] != 0x02, "no record {opcode:#x} in {}", path.display());
+        at += 9 + len;
+    }
+}
+
+/// The recordings of a dataset directory, sorted.
+fn recordings(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".mcap"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Runs the sweep and gives (stdout, stderr).
+fn sweep_with_notes(sweep: &str, dir: &Path, extra: &[&str]) -> (String, String) {
+    let mut args = vec!["sweep", sweep, "--out", dir.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    );
+    assert!(out.status.success(), "{args:?}: {stderr}");
+    (stdout, stderr)
+}
+
+const MESSAGE_INDEX: u8 = 0x07;
+const CHUNK: u8 = 0x06;
+
+#[test]
+fn a_resumed_sweep_rewrites_damaged_recordings_instead_of_rehashing_them() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("d");
+    sweep_into(&dir, &[]);
+    let original = contents(&dir);
+    let files = recordings(&dir);
+    let sweep = "fixtures/tiny-sweep.toml";
+
+    // With the manifest there: one bit flipped in the middle of a recording.
+    let victim = dir.join(&files[0]);
+    let len = std::fs::metadata(&victim).unwrap().len() as usize;
+    flip(&victim, len / 2);
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("1 written, 3 already complete"), "{out}");
+    assert!(
+        notes.contains(&files[0]) && notes.contains("did not verify"),
+        "{notes}"
+    );
+    assert!(
+        original == contents(&dir),
+        "the rewritten recording, manifest.csv or DATASET.md differs from the original"
+    );
+    crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
+
+    // An intact recording of another case under this case's name.
+    std::fs::copy(dir.join(&files[1]), dir.join(&files[2])).unwrap();
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("1 written, 3 already complete"), "{out}");
+    assert!(notes.contains("another scenario"), "{notes}");
+    assert!(original == contents(&dir));
+
+    // An intact recording whose hash is not the manifest's.
+    let manifest = dir.join("manifest.csv");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let good = sha256_hex(&std::fs::read(dir.join(&files[3])).unwrap());
+    std::fs::write(&manifest, text.replace(&good, &"0".repeat(64))).unwrap();
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("1 written, 3 already complete"), "{out}");
+    assert!(notes.contains("is not the 0000"), "{notes}");
+    assert!(original == contents(&dir));
+
+    // Killed before its manifest was written: nothing to compare a hash
+    // with, so every kept file must pass a full CRC check. A flipped byte in
+    // a message index lies outside every chunk (no chunk CRC covers it).
+    std::fs::remove_file(&manifest).unwrap();
+    std::fs::remove_file(dir.join("DATASET.md")).unwrap();
+    let (a, b) = (dir.join(&files[1]), dir.join(&files[3]));
+    flip(&a, middle_of_record(&a, MESSAGE_INDEX));
+    flip(&b, middle_of_record(&b, CHUNK));
+    let (out, notes) = sweep_with_notes(sweep, &dir, &[]);
+    assert!(out.contains("2 written, 2 already complete"), "{out}");
+    assert!(
+        notes.contains(&files[1]) && notes.contains(&files[3]),
+        "{notes}"
+    );
+    assert!(original == contents(&dir));
+    crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
+}
+
+#[test]
+fn a_sweep_over_another_base_rewrites_every_case_with_the_same_id() {
+    // The same case ids, but another imbalance in the base: the files from
+    // the first sweep are intact, but they are not this sweep's.
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("d");
+    sweep_into(&dir, &[]);
+    let before = contents(&dir);
+    let other = root.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::copy("fixtures/tiny-sweep.toml", other.join("tiny-sweep.toml")).unwrap();
+    let base = std::fs::read_to_string("fixtures/tiny-gfc.toml").unwrap();
+    let changed = base.replace(
+        "mass_eccentricity_kg_m = 1e-5",
+        "mass_eccentricity_kg_m = 2e-5",
+    );
+    assert_ne!(base, changed);
+    std::fs::write(other.join("tiny-gfc.toml"), changed).unwrap();
+    let (out, _) = sweep_with_notes(other.join("tiny-sweep.toml").to_str().unwrap(), &dir, &[]);
+    assert!(out.contains("4 written, 0 already complete"), "{out}");
+    let after = contents(&dir);
+    for f in recordings(&dir) {
+        let of = |v: &[(String, Vec<u8>)]| v.iter().find(|x| x.0 == f).unwrap().1.clone();
+        assert!(
+            of(&before) != of(&after),
+            "{f} was kept from the other sweep"
+        );
+    }
+    crackrig(&["sweep", "--verify", dir.to_str().unwrap()]);
+}
+
+/// The command the card gives to regenerate its dataset, with `DIR` as `out`.
+fn cards_command(card: &str, out: &Path) -> Vec<String> {
+    let (_, rest) = card
+        .split_once("Regenerate the dataset")
+        .expect("the card says how to regenerate it");
+    let line = rest
+        .split("```sh\n")
+        .nth(1)
+        .and_then(|b| b.lines().next())
+        .unwrap()
+        .to_string();
+    let words: Vec<String> = line.split_whitespace().map(String::from).collect();
+    assert_eq!(words[0], "crackrig", "{line}");
+    words[1..]
+        .iter()
+        .map(|w| {
+            if w == "DIR" {
+                out.to_str().unwrap().to_string()
+            } else {
+                w.clone()
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn the_cards_command_regenerates_the_dataset_from_the_dataset_alone() {
+    let root = tempfile::tempdir().unwrap();
+    // A sweep whose base is named by an absolute path, somewhere else: the
+    // dataset's copy must name its own copy of the base instead.
+    let elsewhere = root.path().join("elsewhere");
+    std::fs::create_dir(&elsewhere).unwrap();
+    let base = std::fs::canonicalize("fixtures/tiny-gfc.toml").unwrap();
+    let text = std::fs::read_to_string("fixtures/tiny-sweep.toml")
+        .unwrap()
+        .replace(
+            "base = \"tiny-gfc.toml\"",
+            &format!("base = {:?}", base.to_str().unwrap()),
+        );
+    let sweep = elsewhere.join("study.toml");
+    std::fs::write(&sweep, &text).unwrap();
+
+    for (name, sweep) in [
+        ("plain", Path::new("fixtures/tiny-sweep.toml")),
+        ("absolute", sweep.as_path()),
+    ] {
+        let made = root.path().join(format!("{name}-made"));
+        crackrig(&[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            made.to_str().unwrap(),
+        ]);
+        let original = contents(&made);
+        let copy = |file: &str| {
+            std::fs::read_to_string(made.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
+        };
+        assert_eq!(
+            copy("tiny-gfc.toml"),
+            std::fs::read_to_string("fixtures/tiny-gfc.toml").unwrap()
+        );
+        let sweep_copy = copy("sweep.toml");
+        if name == "plain" {
+            assert_eq!(
+                sweep_copy,
+                std::fs::read_to_string("fixtures/tiny-sweep.toml").unwrap(),
+                "a sweep whose base is beside it is copied byte for byte"
+            );
+        } else {
+            assert!(
+                sweep_copy.contains("base = \"tiny-gfc.toml\""),
+                "{sweep_copy}"
+            );
+            assert_eq!(
+                sweep_copy.replace("base = \"tiny-gfc.toml\"", ""),
+                text.replace(&format!("base = {:?}", base.to_str().unwrap()), ""),
+                "only the base is rewritten"
+            );
+        }
+
+        // Only the dataset directory, moved elsewhere, and the card's
+        // command run inside it.
+        let alone = root.path().join(format!("{name}-alone"));
+        std::fs::create_dir(&alone).unwrap();
+        for (file, bytes) in &original {
+            std::fs::write(alone.join(file), bytes).unwrap();
+        }
+        let regen = root.path().join(format!("{name}-regenerated"));
+        let args = cards_command(&copy("DATASET.md"), &regen);
+        let out = Command::new(env!("CARGO_BIN_EXE_crackrig"))
+            .args(&args)
+            .current_dir(&alone)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?} in {}: {}",
+            alone.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            original == contents(&regen),
+            "{name}: the card's command gives other bytes than the original sweep"
+        );
+        crackrig(&["sweep", "--verify", regen.to_str().unwrap()]);
+    }
 }

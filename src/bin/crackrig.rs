@@ -84,8 +84,8 @@ struct SweepArgs {
     /// Join the shard manifests of the output directory into manifest.csv and DATASET.md
     #[arg(long, conflicts_with = "verify")]
     merge: bool,
-    /// Check a dataset directory: every file of its manifest.csv present with its sha256, and
-    /// every .mcap listed
+    /// Check a dataset directory: every file of its manifest.csv and DATASET.md present with its
+    /// sha256, the two agreeing, and every .mcap listed
     #[arg(long, value_name = "DIR", conflicts_with = "output")]
     verify: Option<PathBuf>,
 }
@@ -365,7 +365,7 @@ fn sweep(a: SweepArgs, out: &mut Printer) -> anyhow::Result<()> {
             return Err(Error::Damaged {
                 path: dir.display().to_string(),
                 problem: format!(
-                    "does not match its manifest: {} problem{} (listed above)",
+                    "does not match its manifest and card: {} problem{} (listed above)",
                     v.problems.len(),
                     if v.problems.len() == 1 { "" } else { "s" }
                 ),
@@ -392,7 +392,18 @@ fn sweep(a: SweepArgs, out: &mut Printer) -> anyhow::Result<()> {
     let sweep = Sweep::from_file(path)?;
     let shard = dataset::Shard::parse(&a.shard)?;
     let t0 = std::time::Instant::now();
-    let s = dataset::run_sweep(&sweep, path, output, a.jobs, shard, true)?;
+    let s = dataset::run_sweep(&sweep, output, a.jobs, shard, true)?;
+    if let Some(note) = &s.manifest_note {
+        eprintln!(
+            "note: the existing manifest was not usable ({note}); kept files were checked without it"
+        );
+    }
+    for r in &s.replaced {
+        eprintln!(
+            "note: {} did not verify, so it was written again: {}",
+            r.file, r.why
+        );
+    }
     writeln!(
         out,
         "{}: {} cases ({} written, {} already complete) in {:.1} s; manifest {}{}",

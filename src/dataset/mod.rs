@@ -1,9 +1,12 @@
 //! Datasets: a sweep written as one recording per case, in parallel across
 //! cores, plus `manifest.csv` (case id, file, its sha256, seed, the truth and
-//! one column per factor) and the dataset card `DATASET.md` ([`card`]);
-//! [`verify`] checks a dataset against its manifest later. A case whose file
-//! exists and opens as a complete recording is skipped but still hashed, so
-//! rerunning an interrupted sweep completes it. `--shard K/N` takes the cases
+//! one column per factor), copies of the sweep file and its base scenario
+//! ([`sources`]) and the dataset card `DATASET.md` ([`card`]);
+//! [`verify`] checks a dataset against its manifest later. A rerun keeps a
+//! case's file only if it verifies ([`resume`]: every CRC holds, it is this
+//! case's scenario, and its hash is the one the existing manifest lists) and
+//! rewrites any other, so rerunning an interrupted or damaged sweep
+//! completes it with the original bytes. `--shard K/N` takes the cases
 //! with `index % N == K - 1`, so N machines under any batch scheduler write
 //! disjoint parts, each with `manifest-K-of-N.csv` and
 //! `manifest-K-of-N.card.json`; `--merge` joins them into `manifest.csv` and
@@ -12,6 +15,8 @@
 //! changes a byte of the dataset.
 
 pub mod card;
+mod resume;
+pub mod sources;
 pub mod verify;
 
 use std::path::{Path, PathBuf};
@@ -22,9 +27,8 @@ use serde::Serialize;
 
 use crate::cli::write_atomically;
 use crate::error::{Error, Result};
-use crate::record::Recording;
 use crate::scenario::{Case, Sweep};
-use crate::simulate::{Options, simulate, truth};
+use crate::simulate::{Options, simulate};
 
 /// A part of a sweep: shard `index` (1-based) of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,6 +79,29 @@ pub const MANIFEST: &str = "manifest.csv";
 /// Name of the dataset card beside the manifest.
 pub const CARD: &str = "DATASET.md";
 
+/// The manifest's name for the column of the factor `key` (a dotted
+/// scenario key): `factor_` and the key with each dot made an underscore,
+/// so that no column name holds a dot.
+pub fn factor_column(key: &str) -> String {
+    format!("factor_{}", key.replace('.', "_"))
+}
+
+/// The truth and noise columns of the manifest, each the value the
+/// recording's metadata states: (column, metadata record, key). The same
+/// names in `crackdiag score`'s tables hold the same values.
+pub const STATED: [(&str, &str, &str); 10] = [
+    ("truth_crack_model", "truth", "crack.model"),
+    ("truth_depth_pct", "truth", "crack.depth_pct"),
+    ("truth_location_mm", "truth", "crack.location_mm"),
+    ("truth_location_pct", "truth", "crack.location_pct"),
+    ("truth_resonance_2x_hz", "truth", "resonance_2x_hz"),
+    ("truth_peak_2x_rad", "truth", "peak_2x_rad"),
+    ("truth_peak_2x_speed_hz", "truth", "peak_2x_speed_hz"),
+    ("noise_tilt_rad_rms", "crackrig", "noise.tilt_rad_rms"),
+    ("noise_gap_um_rms", "crackrig", "noise.gap_um_rms"),
+    ("noise_voltage_mv_rms", "crackrig", "noise.voltage_mv_rms"),
+];
+
 /// One row of `manifest.csv`.
 #[derive(Debug, Clone)]
 struct Row {
@@ -85,78 +112,126 @@ struct Row {
     sha256: String,
     seed: u64,
     replicate: u32,
+    /// The [`STATED`] columns' values.
+    stated: Vec<String>,
     /// The case's factor levels (dotted key, TOML value text).
     levels: Vec<(String, String)>,
-    crack_model: String,
-    depth_pct: f64,
-    location_mm: f64,
-    location_pct: f64,
-    resonance_2x_hz: f64,
-    peak_2x_rad: f64,
-    peak_2x_speed_hz: f64,
-    tilt_rad_rms: f64,
-    gap_um_rms: f64,
-    voltage_mv_rms: f64,
 }
 
 impl Row {
-    /// The fixed columns, before one column per factor. The card describes
-    /// each of them ([`card::MANIFEST_COLUMNS`] must list them all).
-    const COLUMNS: [&'static str; 16] = [
+    /// The columns before the [`STATED`] ones.
+    const IDENTITY: [&'static str; 6] = [
         "case_index",
         "case_id",
         "file",
         "sha256",
         "seed",
         "replicate",
-        "crack_model",
-        "depth_pct",
-        "location_mm",
-        "location_pct",
-        "resonance_2x_hz",
-        "peak_2x_rad",
-        "peak_2x_speed_hz",
-        "tilt_rad_rms",
-        "gap_um_rms",
-        "voltage_mv_rms",
     ];
 
+    /// The fixed columns, before one column per factor. The card describes
+    /// each of them ([`card::MANIFEST_COLUMNS`] must list them all).
+    fn columns() -> Vec<&'static str> {
+        Self::IDENTITY
+            .into_iter()
+            .chain(STATED.iter().map(|c| c.0))
+            .collect()
+    }
+
+    fn new(case: &Case, file: String, v: resume::Verified) -> Result<Row> {
+        let stated = STATED
+            .iter()
+            .map(|(column, record, key)| {
+                v.metadata
+                    .get(*record)
+                    .and_then(|m| m.get(*key))
+                    .cloned()
+                    .ok_or_else(|| {
+                        Error::Model(format!(
+                            "{file}: its `{record}` metadata has no {key} (the manifest's {column})"
+                        ))
+                    })
+            })
+            .collect::<Result<_>>()?;
+        Ok(Row {
+            case_index: case.index,
+            case_id: case.id.clone(),
+            file,
+            sha256: v.sha256,
+            seed: case.seed,
+            replicate: case.replicate,
+            stated,
+            levels: case.factors.clone(),
+        })
+    }
+
     fn fields(&self) -> Vec<String> {
-        vec![
+        let mut f = vec![
             self.case_index.to_string(),
             self.case_id.clone(),
             self.file.clone(),
             self.sha256.clone(),
             self.seed.to_string(),
             self.replicate.to_string(),
-            self.crack_model.clone(),
-            self.depth_pct.to_string(),
-            self.location_mm.to_string(),
-            self.location_pct.to_string(),
-            self.resonance_2x_hz.to_string(),
-            self.peak_2x_rad.to_string(),
-            self.peak_2x_speed_hz.to_string(),
-            self.tilt_rad_rms.to_string(),
-            self.gap_um_rms.to_string(),
-            self.voltage_mv_rms.to_string(),
-        ]
+        ];
+        f.extend(self.stated.iter().cloned());
+        f
     }
+}
+
+/// The factor columns of `sweep`, checked to be distinct (`a.b_c` and
+/// `a_b.c` would both be `factor_a_b_c`).
+fn factor_columns(sweep: &Sweep) -> Result<Vec<String>> {
+    let mut seen: std::collections::BTreeMap<String, &str> = Default::default();
+    for (key, _) in &sweep.factors {
+        if let Some(other) = seen.insert(factor_column(key), key) {
+            return Err(Error::Parse {
+                context: format!("sweep {}", sweep.name),
+                message: format!(
+                    "the factors \"{other}\" and \"{key}\" would share the manifest column {}",
+                    factor_column(key)
+                ),
+            });
+        }
+    }
+    Ok(sweep
+        .factors
+        .iter()
+        .map(|(k, _)| factor_column(k))
+        .collect())
 }
 
 /// What a sweep run did.
 #[derive(Debug, Clone, Serialize)]
 pub struct SweepSummary {
     pub cases: usize,
+    /// Cases simulated, `replaced` included.
     pub written: u64,
+    /// Cases whose file was kept because it verified.
     pub skipped: u64,
+    /// Files that were there but did not verify, so were written again.
+    pub replaced: Vec<Replaced>,
+    /// Why the existing manifest could not be read, if it could not (every
+    /// kept file was then checked without it).
+    pub manifest_note: Option<String>,
     pub manifest: String,
     /// The dataset card, written by an unsharded run only (a shard cannot
     /// know the other shards' hashes; `--merge` writes it).
     pub card: Option<String>,
 }
 
-fn is_complete(path: &Path) -> bool {
-    Recording::open(path).is_ok_and(|r| r.is_complete())
+/// A file a rerun found under a case's name and wrote again.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replaced {
+    pub file: String,
+    /// Why it did not verify.
+    pub why: String,
+}
+
+/// Hex SHA-256 of bytes in memory.
+pub fn sha256_bytes(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    hex(&sha2::Sha256::digest(bytes))
 }
 
 /// Hex SHA-256 of a file's bytes, read in blocks so that a large recording
@@ -185,20 +260,50 @@ fn hex(bytes: &[u8]) -> String {
     })
 }
 
+/// The file names that earlier runs into `dir` copied there as the sweep
+/// file and base scenario: those the card or a shard's card spec lists.
+fn earlier_copies(dir: &Path) -> std::collections::BTreeSet<String> {
+    let mut names = std::collections::BTreeSet::new();
+    if let Some(listed) = std::fs::read_to_string(dir.join(CARD))
+        .ok()
+        .and_then(|t| card::listed_hashes(&t))
+    {
+        names.extend(listed.into_iter().map(|f| f.file));
+    }
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.to_str().is_some_and(|p| p.ends_with(".card.json"))
+            && let Ok(text) = std::fs::read_to_string(&path)
+            && let Ok(spec) = serde_json::from_str::<card::CardSpec>(&text)
+        {
+            names.extend(spec.sources.into_iter().map(|s| s.file));
+        }
+    }
+    names.retain(|n| !n.ends_with(".mcap") && n != MANIFEST);
+    names
+}
+
+/// Writes the copies of the sweep file and base scenario into `dir`.
+fn write_sources(dir: &Path, spec: &card::CardSpec) -> Result<()> {
+    let ours = earlier_copies(dir);
+    sources::write(dir, &spec.sources, |f| ours.contains(f))
+}
+
 /// Runs the cases of `sweep` that `shard` takes into `dir` with `jobs`
-/// threads (0 = all cores). `source` is the sweep file as the user named
-/// it, for the card's command that regenerates the dataset.
+/// threads (0 = all cores), after copying the sweep file and its base
+/// scenario there ([`sources`]).
 pub fn run_sweep(
     sweep: &Sweep,
-    source: &Path,
     dir: &Path,
     jobs: usize,
     shard: Shard,
     progress: bool,
 ) -> Result<SweepSummary> {
     sweep.validate_all()?;
-    let spec = card::CardSpec::new(sweep, source)?;
+    factor_columns(sweep)?;
+    let spec = card::CardSpec::new(sweep)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_sources(dir, &spec)?;
     let cases: Vec<Case> = sweep
         .cases()
         .into_iter()
@@ -218,7 +323,10 @@ pub fn run_sweep(
     } else {
         indicatif::ProgressBar::hidden()
     };
+    let manifest = dir.join(shard.manifest_name());
+    let (listed, manifest_note) = resume::listed_hashes(&manifest);
     let (written, skipped) = (AtomicU64::new(0), AtomicU64::new(0));
+    let replaced = std::sync::Mutex::new(Vec::new());
     let rows: Vec<Result<Row>> = pool.install(|| {
         cases
             .par_iter()
@@ -226,43 +334,35 @@ pub fn run_sweep(
                 let scenario = sweep.scenario(case)?;
                 let file = format!("{}.mcap", case.id);
                 let path = dir.join(&file);
-                if is_complete(&path) {
-                    skipped.fetch_add(1, Ordering::Relaxed);
-                } else {
-                    simulate(&scenario, &path, &Options { progress: false })
-                        .map_err(|e| Error::Model(format!("case {}: {e}", case.id)))?;
-                    written.fetch_add(1, Ordering::Relaxed);
-                }
-                // Hashed from the file on disk either way, so a resumed
-                // case gets the hash of the bytes that are really there.
-                let sha256 = sha256_file(&path)?;
+                let verified =
+                    match resume::kept(&path, &scenario, listed.get(&file).map(String::as_str)) {
+                        resume::Kept::Keep(verified) => {
+                            skipped.fetch_add(1, Ordering::Relaxed);
+                            verified
+                        }
+                        other => {
+                            if let resume::Kept::Damaged { why } = other {
+                                let mut r = replaced.lock().unwrap_or_else(|e| e.into_inner());
+                                r.push(Replaced {
+                                    file: file.clone(),
+                                    why,
+                                });
+                            }
+                            simulate(&scenario, &path, &Options { progress: false })
+                                .map_err(|e| Error::Model(format!("case {}: {e}", case.id)))?;
+                            written.fetch_add(1, Ordering::Relaxed);
+                            resume::written(&path, &scenario)?
+                        }
+                    };
                 bar.inc(1);
-                let t = truth(&scenario)?;
-                Ok(Row {
-                    case_index: case.index,
-                    case_id: case.id.clone(),
-                    file,
-                    sha256,
-                    seed: case.seed,
-                    replicate: case.replicate,
-                    levels: case.factors.clone(),
-                    crack_model: t.crack_model.name().into(),
-                    depth_pct: t.depth_pct,
-                    location_mm: t.location_mm,
-                    location_pct: t.location_pct,
-                    resonance_2x_hz: t.resonance_2x_hz,
-                    peak_2x_rad: t.peak_2x_rad,
-                    peak_2x_speed_hz: t.peak_2x_speed_hz,
-                    tilt_rad_rms: t.tilt_rad_rms,
-                    gap_um_rms: t.gap_um_rms,
-                    voltage_mv_rms: t.voltage_mv_rms,
-                })
+                // What the recording states, so that the manifest and the
+                // file can never disagree.
+                Row::new(case, file, verified)
             })
             .collect()
     });
     bar.finish_and_clear();
     let rows: Vec<Row> = rows.into_iter().collect::<Result<_>>()?;
-    let manifest = dir.join(shard.manifest_name());
     write_manifest(&manifest, sweep, &rows)?;
     let card = if shard.count == 1 {
         let path = dir.join(CARD);
@@ -276,20 +376,27 @@ pub fn run_sweep(
         cases: cases.len(),
         written: written.into_inner(),
         skipped: skipped.into_inner(),
+        replaced: {
+            let mut r = replaced.into_inner().unwrap_or_else(|e| e.into_inner());
+            r.sort_by(|a, b| a.file.cmp(&b.file));
+            r
+        },
+        manifest_note,
         manifest: manifest.display().to_string(),
         card,
     })
 }
 
 /// Writes the manifest: the fixed columns of [`Row`], then one column per
-/// factor (named by its dotted key) holding that case's level.
+/// factor ([`factor_column`]) holding that case's level.
 fn write_manifest(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
     let keys: Vec<&str> = sweep.factors.iter().map(|(k, _)| k.as_str()).collect();
+    let factor_columns = factor_columns(sweep)?;
     write_atomically(path, |tmp| {
         let err = |e: csv::Error| Error::Model(format!("{}: {e}", tmp.display()));
         let mut w = csv::Writer::from_path(tmp).map_err(err)?;
-        let mut header: Vec<String> = Row::COLUMNS.iter().map(|c| c.to_string()).collect();
-        header.extend(keys.iter().map(|k| k.to_string()));
+        let mut header: Vec<String> = Row::columns().iter().map(|c| c.to_string()).collect();
+        header.extend(factor_columns);
         w.write_record(&header).map_err(err)?;
         for r in rows {
             let mut rec = r.fields();
@@ -344,6 +451,8 @@ pub fn merge_manifests(dir: &Path) -> Result<MergeSummary> {
         )));
     }
     let spec = card::CardSpec::merge(&parts)?;
+    // A shard run elsewhere may have sent only its recordings and manifest.
+    write_sources(dir, &spec)?;
     let mut header: Option<csv::StringRecord> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
     for p in &parts {
@@ -416,6 +525,27 @@ pub fn merge_manifests(dir: &Path) -> Result<MergeSummary> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn factor_columns_hold_no_dot_and_never_collide() {
+        assert_eq!(factor_column("crack.depth_pct"), "factor_crack_depth_pct");
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("b.toml"), "name = \"b\"\n").unwrap();
+        let p = dir.path().join("s.toml");
+        std::fs::write(
+            &p,
+            "[sweep]\nbase = \"b.toml\"\nname = \"s\"\n[sweep.factors]\n\
+             \"a.b_c\" = [1]\n\"a_b.c\" = [2]\n",
+        )
+        .unwrap();
+        let e = factor_columns(&Sweep::from_file(&p).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a.b_c") && e.contains("a_b.c") && e.contains("factor_a_b_c"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn shards_partition_the_cases() {
