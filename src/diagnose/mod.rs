@@ -213,7 +213,7 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
     let ramp_handling = match (a.profile.kind.is_ramp(), opts.method) {
         (false, _) => "none needed: settled plateaus are steady-state points",
         (true, Method::Fit) => {
-            "the transient is modelled: the fit simulates the rotor along the measured speed near the resonance"
+            "the transient is modelled: the fit simulates the rotor along the measured speed over the whole ramp"
         }
         (true, Method::Paper) => {
             "the identifiers are corrected by the transient model's shift of the apparent peak"
