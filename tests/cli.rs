@@ -452,7 +452,7 @@ fn damaged_or_incomplete_data_exits_3() {
     let run = crackrig(&["sweep", "--verify", s(&data)]);
     let msg = run.failed_with(DAMAGED, "verify of a dataset with an unlisted file");
     assert!(
-        msg.contains("does not match its manifest: 1 problem"),
+        msg.contains("does not match its manifest and card: 1 problem"),
         "{msg}"
     );
 }
