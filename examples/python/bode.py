@@ -10,9 +10,11 @@ eddy-current probes and the keyphasor, step by step, in numpy:
 2. volts -> gaps (gap = -V / S) -> the two tilts (gamma_xi, gamma_eta), by
    least squares over the three probes (gap_k = mean gap
    + r (gamma_xi sin a_k - gamma_eta cos a_k));
-3. order tracking: between two keyphasor pulses the shaft angle is taken
-   linear in time, and orders 0 to 4 are fitted to the revolution by least
-   squares; the 2X phasor X gives gamma = Re(X e^{2 i theta});
+3. order tracking: between two keyphasor pulses the shaft angle is the
+   quadratic in time through them and the pulse before (exact for a
+   constant acceleration; a revolution without that pulse is skipped), and
+   orders 0 to 4 are fitted to the revolution by least squares; the 2X
+   phasor X gives gamma = Re(X e^{2 i theta});
 4. the 2X forward whirl, F = (X_xi + i X_eta) / 2, against shaft speed: one
    point per settled plateau of a dwell-step test, one per revolution of a
    run-up or coast-down;
@@ -87,10 +89,18 @@ def track(t, tilts, t_all, pulses, batch=256):
     number, tp = pulses[:, 0].astype(np.int64), pulses[:, 1]
     start = np.searchsorted(t, tp[:-1])  # revolution k: samples with t0 <= t < t1
     end = np.searchsorted(t, tp[1:])
-    # Skip revolutions across a missed pulse, ones that end after the last
-    # sample, and ones too short to fit 9 unknowns.
-    keep = (number[1:] == number[:-1] + 1) & (tp[1:] <= t_all[-1]) & (end - start >= 2 * ORDERS + 1)
+    # The pulse before each revolution's start, for the quadratic angle.
+    before = np.concatenate([[np.nan], tp[:-2]])
+    follows = np.concatenate([[False], number[1:-1] == number[:-2] + 1])
+    # Skip revolutions across a missed pulse or without the pulse before,
+    # ones that end after the last sample, and ones too short to fit 9 unknowns.
+    keep = (number[1:] == number[:-1] + 1) & follows & (tp[1:] <= t_all[-1]) & (end - start >= 2 * ORDERS + 1)
     number, t0, t1, start, end = number[:-1][keep], tp[:-1][keep], tp[1:][keep], start[keep], end[keep]
+    tprev = t0 - before[keep]
+    # theta = a u + b u^2 through (-tprev, -2 pi), (0, 0) and (t1 - t0, 2 pi).
+    T = t1 - t0
+    qb = 2 * np.pi * (tprev - T) / (tprev * T * (tprev + T))
+    qa = (2 * np.pi - qb * T * T) / T
     x2 = np.empty((len(t0), 2), complex)
     k = np.arange(1, ORDERS + 1)
     for b in range(0, len(t0), batch):  # a batch of revolutions at a time bounds the memory
@@ -98,7 +108,8 @@ def track(t, tilts, t_all, pulses, batch=256):
         idx = s[:, None] + np.arange((e - s).max())  # one row per revolution, padded
         inside = idx < e[:, None]
         idx = np.minimum(idx, len(t) - 1)
-        theta = 2 * np.pi * (t[idx] - t0[b:b + batch, None]) / (t1 - t0)[b:b + batch, None]
+        u = t[idx] - t0[b:b + batch, None]
+        theta = u * (qa[b:b + batch, None] + qb[b:b + batch, None] * u)
         kt = theta[..., None] * k
         basis = np.concatenate([np.ones_like(theta)[..., None], np.cos(kt), np.sin(kt)], axis=-1)
         basis *= inside[..., None]  # padding adds nothing to the sums
