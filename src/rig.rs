@@ -4,8 +4,8 @@
 //! table uses the units a rig drawing uses (mm, GPa, kg, kg m^2) and says so
 //! in its key names.
 //!
-//! Two presets ship, because the paper's own numbers disagree (DESIGN.md,
-//! physics convention 2): `paper` puts the rotor's centre of mass 10.4 mm
+//! Two presets ship, because the paper's own numbers disagree (docs/design.md,
+//! convention 2): `paper` puts the rotor's centre of mass 10.4 mm
 //! beyond the shaft end as printed (undamaged 2X resonance 60.69 Hz), while
 //! the paper's 70 Hz and 73 Hz contours only exist with the centre of mass
 //! 10.4 mm inboard of the shaft end, which `paper-inboard` does.

@@ -38,7 +38,7 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn undamaged_rig_has_the_design_reference_frequencies() {
-    // DESIGN.md 2: 117.02 Hz at rest, 2X resonance 60.69 Hz; without the CoM
+    // docs/design.md, convention 2: 117.02 Hz at rest, 2X resonance 60.69 Hz; without the CoM
     // offset 136.34 Hz and 71.44 Hz.
     for (offset, rest, res) in [(10.4e-3, 117.02, 60.69), (0.0, 136.34, 71.44)] {
         let rig = Rig {
@@ -194,7 +194,7 @@ fn local_compliances_match_the_published_table() {
         let f = Dimensionless::at(ar / 2.0, C45Convention::Full);
         assert!(rel(f.c44, 2.0 * t.c44) < 1e-12 && f.c45 == 0.0 && f.c55 == t.c55);
     }
-    // DESIGN.md 4: the opening-mode moment compliance at a/D = 40 % is ~3.97.
+    // docs/design.md, convention 4: the opening-mode moment compliance at a/D = 40 % is ~3.97.
     assert!((Dimensionless::at(0.4, C45Convention::Full).c55 - 3.97).abs() < 0.01);
 }
 
@@ -360,7 +360,7 @@ fn the_2x_peak_is_the_maximum_of_a_dense_scan_and_is_sharp() {
         peak.speed_hz
     );
     assert!(peak.magnitude_rad >= best && rel(peak.magnitude_rad, best) < 1e-8);
-    // DESIGN.md 9: half-power width about 0.3 Hz of shaft speed.
+    // docs/design.md, convention 9: half-power width about 0.3 Hz of shaft speed.
     let half = peak.magnitude_rad / 2f64.sqrt();
     let lo = crackrig::solve::find_root(
         |n| r.tilt_2x_amplitude(n) - half,

@@ -3,7 +3,7 @@
 //! ramp rate of a run-up. The analyzer decides from the measured speed, not
 //! from the test plan, because which model it fits depends on it: a plateau
 //! that has settled is a steady-state point (harmonic balance), a ramp is a
-//! transient (DESIGN.md point 9).
+//! transient (docs/design.md, convention 9).
 
 use serde::Serialize;
 

@@ -2,7 +2,7 @@
 //! for the uncracked shaft, Eqs. (11)-(14) for the notch, Eqs. (16)-(22) for
 //! the gaping fatigue crack) and its transfer to the rotor's centre of mass,
 //! which sits `com_offset` beyond the shaft end and is joined to it rigidly:
-//! `C_com = T C_end T^T` (DESIGN.md, physics convention 2).
+//! `C_com = T C_end T^T` (docs/design.md, convention 2).
 //!
 //! All matrices are in the rotating frame in the order (uX, uY, gammaX,
 //! gammaY) of Eq. (1). Eq. (15) orders the local crack compliance as

@@ -11,7 +11,7 @@
 //! `J = (1 - nu^2)/E (K_I^2 + K_II^2) + (1 + nu)/E K_III^2` and
 //! `c_ij = d^2/(dP_i dP_j) of the integral of J over the crack`.
 //!
-//! Mode assignment (crack edge parallel to the rotating X axis, DESIGN.md 3):
+//! Mode assignment (crack edge parallel to the rotating X axis, docs/design.md, convention 3):
 //! V_X runs along the edge (mode III, c22), V_Y across it (mode II, c33),
 //! M_X bends about the edge and opens the crack (mode I with the bending
 //! function F2, c55), and M_Y bends about the depth axis, loading each strip
@@ -19,7 +19,7 @@
 //! The shear stress is taken as V / (pi R^2) (shear factor 1), which is what
 //! the published tables use.
 //!
-//! Conventions for c45 (DESIGN.md 4): over the whole crack the integrand of
+//! Conventions for c45 (docs/design.md, convention 4): over the whole crack the integrand of
 //! the M_X-M_Y cross term is odd in x, so `Full` gives c45 = 0. Literature
 //! tables (Papadopoulos, as shipped by ROSS) integrate |x| instead and halve
 //! c44; `Table` reproduces them. Its bending block is indefinite from about

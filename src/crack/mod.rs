@@ -1,7 +1,7 @@
 //! The crack models of Section 2: none, the machined notch (Section 2.2) and
 //! the gaping fatigue crack (Section 2.3). A [`Crack`] is a model with a depth
 //! (fraction of the diameter) and a location `L1` from the support to the
-//! crack's near edge (DESIGN.md 3); it yields the global compliance of the
+//! crack's near edge (docs/design.md, convention 3); it yields the global compliance of the
 //! cracked overhung shaft at the rotor's centre of mass.
 
 pub mod compliance;

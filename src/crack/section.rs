@@ -2,7 +2,7 @@
 //! removed (the machined notch of Section 2.2 and Fig. 5), about the
 //! centroidal axes of what remains: the removed segment shifts the centroid
 //! away from the notch, and the bending axis parallel to the notch edge moves
-//! with it (DESIGN.md, physics convention 5).
+//! with it (docs/design.md, convention 5).
 //!
 //! Coordinates: the notch edge is parallel to X; the removed segment is the
 //! part with y > R - a. `I_X` is about the centroidal axis parallel to X (the

@@ -7,7 +7,7 @@
 //! of Eq. (2) along the measured shaft angle, order-tracked at the
 //! measured keyphasor pulses exactly as the data were: this is how the
 //! analyzer cancels the shift and flattening of the peak that a continuous
-//! run-up or coast-down causes (DESIGN.md point 9), rather than correcting
+//! run-up or coast-down causes (docs/design.md, convention 9), rather than correcting
 //! a single number.
 //!
 //! The shaft angle of the window is a cubic in time fitted to the pulses

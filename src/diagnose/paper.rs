@@ -8,7 +8,7 @@
 //! report both).
 //!
 //! On a ramp the measured peak is the apparent one, shifted and flattened
-//! by the sweep (DESIGN.md point 9). The correction runs the transient model
+//! by the sweep (docs/design.md, convention 9). The correction runs the transient model
 //! of the best candidate along the measured speed, reads its apparent peak
 //! the way the data's was read, and moves the measured pair by the
 //! difference between that and the candidate's steady peak; three rounds

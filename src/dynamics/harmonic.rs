@@ -2,7 +2,7 @@
 //! and the 2X tilt from gravity, and the 1X tilt from imbalance, in the
 //! inertial frame (Eq. (23)).
 //!
-//! Gravity is fixed in the inertial frame (DESIGN.md 1): in the rotating
+//! Gravity is fixed in the inertial frame (docs/design.md, convention 1): in the rotating
 //! frame it is `m g (cos theta, -sin theta, 0, 0) = Re(m g (1, i, 0, 0) e^{i theta})`,
 //! a single harmonic at the shaft speed. With `G = n G1`, `E = n^2 E1` and
 //! `n D = beta K0 / 2` the rotating-frame amplitude is one complex 4x4 solve,

@@ -2,8 +2,8 @@
 //! profile, with classical fourth-order Runge-Kutta (as in Section 3).
 //!
 //! With a varying speed n(t) the frame angle is theta(t) = integral of n dt;
-//! gravity is `m g (cos theta, -sin theta)` in the rotating frame (physics
-//! convention 1 of DESIGN.md) and the damping keeps its 1/n (Eq. (7)). Differentiating the frame
+//! gravity is `m g (cos theta, -sin theta)` in the rotating frame (docs/design.md,
+//! convention 1) and the damping keeps its 1/n (Eq. (7)). Differentiating the frame
 //! transform adds the angular-acceleration (Euler) terms: `m n' J u` for the
 //! displacements and `(Jt - Jp) n' J gamma` for the tilts (the second part
 //! from the changing spin momentum Jp n along the tilted axis), with J the

@@ -3,7 +3,7 @@
 //! at the rotor's centre of mass. A [`Rotor`] is a rig with a crack, holding
 //! the speed-independent parts; the speed enters through `G = n G1`,
 //! `E = n^2 E1` and `D = beta K0 / (2n)` (K0 the undamaged stiffness at the
-//! CoM, DESIGN.md 6). Submodules own the analyses: [`modal`] (Campbell,
+//! CoM, docs/design.md, convention 6). Submodules own the analyses: [`modal`] (Campbell,
 //! 2X resonance, stability), [`harmonic`] (steady 0X/1X/2X response) and
 //! [`integrate`] (time integration).
 

@@ -1,7 +1,7 @@
 //! Free response: natural frequencies at rest, the Campbell diagram in the
 //! inertial frame (Eq. (24)), the 2X resonance shaft speed, and stability.
 //!
-//! Whirl labelling (DESIGN.md 7): the rotating-frame eigenvalues come in
+//! Whirl labelling (docs/design.md, convention 7): the rotating-frame eigenvalues come in
 //! conjugate pairs +-i p_r. Each pair is one physical mode; its eigenvector
 //! tells whether it whirls forward or backward in the rotating frame, which
 //! fixes the sign of p_r, and only then does `p = p_r + n` give its inertial
@@ -10,7 +10,7 @@
 //! branch.
 //!
 //! The 2X resonance (2n = first forward natural frequency) needs no root
-//! search (DESIGN.md 6): with p_r = n the undamped characteristic matrix is
+//! search (docs/design.md, convention 6): with p_r = n the undamped characteristic matrix is
 //! `K - n^2 (M + E1 - i G1)`, a generalised eigenproblem in n^2. The matrix
 //! `B = M + E1 - i G1` has rank two, `B = 2m v v^H + (2Jt - Jp) w w^H` with
 //! v = (1, -i, 0, 0) and w = (0, 0, 1, -i) (the forward-circular

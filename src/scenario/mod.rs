@@ -60,7 +60,7 @@ impl StartFrom {
 }
 
 /// What to do when the rotor goes unstable during the run (internal damping
-/// above the forward critical speed, DESIGN.md 8).
+/// above the forward critical speed, docs/design.md, convention 8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OnUnstable {
     /// Stop with a message that says where and why.
@@ -566,7 +566,7 @@ struct RunTable {
     on_unstable: Option<String>,
 }
 
-// Defaults of the optional keys (API 670 probe figures, DESIGN.md "The
+// Defaults of the optional keys (API 670 probe figures, docs/design.md, "The
 // virtual rig").
 const PROBE_RADIUS_MM: f64 = 30.0;
 const PROBE_ANGLES_DEG: [f64; 3] = [0.0, 120.0, 240.0];

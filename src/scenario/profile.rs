@@ -1,8 +1,8 @@
 //! Speed profiles: the `[speed]` plan of a scenario (a ramp, a dwell-step
 //! sequence or a constant speed) turned into a piecewise-linear shaft speed
 //! n(t) with its exact angle theta(t) = integral of n dt, which the run-up
-//! integrator needs for the gravity forcing and the frame transform (DESIGN.md
-//! physics convention 8).
+//! integrator needs for the gravity forcing and the frame transform (docs/design.md,
+//! convention 8).
 //!
 //! A profile is planned once and then evaluated at every integrator stage, so
 //! [`Profile::at`] is a binary search over precomputed segment starts with
