@@ -1,21 +1,24 @@
 //! The analyzer's model of the measured 2X: for an assumed crack (model,
 //! depth, location) on the recorded rig, the 2X tilt phasors the probes
 //! would have shown at the measured points. Settled points (dwell plateaus,
-//! and revolutions of a ramp far from the resonance) take the steady
-//! harmonic-balance 2X (Eqs. 2-7 with the crack's stiffness, Eqs. 11-22).
-//! Revolutions of a ramp near the resonance take a transient simulation
-//! of Eq. (2) along the measured shaft angle, order-tracked at the
-//! measured keyphasor pulses exactly as the data were: this is how the
+//! and the revolutions of a very long ramp beyond the transient window)
+//! take the steady harmonic-balance 2X (Eqs. 2-7 with the crack's
+//! stiffness, Eqs. 11-22). The revolutions of a ramp take a transient
+//! simulation of Eq. (2) along the measured shaft angle, order-tracked at
+//! the measured keyphasor pulses exactly as the data were: this is how the
 //! analyzer cancels the shift and flattening of the peak that a continuous
-//! run-up or coast-down causes (DESIGN.md point 9), rather than correcting
-//! a single number.
+//! run-up or coast-down causes (docs/design.md, convention 9), rather than
+//! correcting a single number.
 //!
 //! The shaft angle of the window is a cubic in time fitted to the pulses
 //! (`theta = 2 pi k` at pulse k, up to a constant), exact for the linear
-//! ramps of test practice. The simulation runs at 32 samples per revolution
+//! ramps of test practice. The simulation runs at 16 samples per revolution
 //! with the exact-exponential stepper, which is exact at constant speed;
 //! the transition matrix is recomputed every 4 revolutions so that the
-//! knots are as close in speed as at the acquisition rate.
+//! knots are as close in speed as at the acquisition rate. What this
+//! discretisation still costs is estimated at the estimate, against 32
+//! samples per revolution, and carried into the fit's covariance
+//! ([`super::fit`]).
 
 use crate::crack::{C45Convention, Crack, CrackModel, MAX_DEPTH_PCT};
 use crate::daq::RevolutionTracker;
