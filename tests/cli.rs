@@ -191,3 +191,81 @@ fn campbell_csv_and_summary() {
     );
     assert_eq!(body.lines().count(), 202);
 }
+
+/// A copy of the recording `src` in the layout before messages were in
+/// log-time order: each probe block logged at its first sample.
+fn log_blocks_at_first_sample(src: &str, dst: &std::path::Path) {
+    use prost::Message as _;
+    let bytes = std::fs::read(src).unwrap();
+    let file = std::io::BufWriter::new(std::fs::File::create(dst).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .library("test")
+        .create(file)
+        .unwrap();
+    let mut ids = std::collections::HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let id = *ids.entry(m.channel.id).or_insert_with(|| {
+            let schema = m.channel.schema.as_ref().unwrap();
+            let sid = w
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .unwrap();
+            w.add_channel(
+                sid,
+                &m.channel.topic,
+                &m.channel.message_encoding,
+                &m.channel.metadata,
+            )
+            .unwrap()
+        });
+        let mut log_time = m.log_time;
+        if m.channel.topic == "/rig/probes" {
+            let b = crackrig::record::ProbeBlock::decode(&*m.data).unwrap();
+            log_time = crackrig::record::proto::timestamp_ns(&b.timestamp.unwrap()).unwrap();
+        }
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        w.write_to_known_channel(&header, &m.data).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn info_runs_the_doctor() {
+    let fixture = "fixtures/tiny-gfc.mcap";
+    let text = ok(&["info", fixture]);
+    assert!(text.contains("\nDoctor:            clean\n"), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&ok(&["info", fixture, "--json"])).unwrap();
+    assert_eq!(v["doctor"]["clean"], true);
+    assert_eq!(v["doctor"]["problems"], serde_json::json!([]));
+
+    // Blocks logged at their first sample, as recordings were before: the
+    // doctor finds the 8 that are logged before pulses ahead of them.
+    let dir = tempfile::tempdir().unwrap();
+    let old = dir.path().join("old.mcap");
+    log_blocks_at_first_sample(fixture, &old);
+    let old = old.to_str().unwrap();
+    let out = crackrig(&["info", old]);
+    assert!(!out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.contains("\nDoctor:            8 problems\n"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("log_time_order: Message.log_time 0 on \"/rig/probes\" (sequence 0)"),
+        "{stdout}"
+    );
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(stderr.contains("the doctor found 8 problem(s)"), "{stderr}");
+    let out = crackrig(&["info", old, "--json"]);
+    assert!(!out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["doctor"]["clean"], false);
+    assert_eq!(v["doctor"]["problems"][0]["check"], "log_time_order");
+    assert_eq!(v["doctor"]["problems"].as_array().unwrap().len(), 8);
+}

@@ -309,8 +309,11 @@ fn a_closed_pipe_ends_quietly_with_status_0_and_loops_repeat() {
     assert!(!err.contains("error") && !err.contains("replayed"), "{err}");
     assert_eq!(got[..222], got[222..444]);
     assert_eq!(got[..222], got[444..]);
-    assert_eq!(got[0].1, 0);
-    assert_eq!(got[221].1, 2_000_000_000);
+    // In log-time order, from the first pulse to the last block, which is
+    // logged at its last sample, t = 2 s.
+    assert!(got[..222].windows(2).all(|w| w[0].1 <= w[1].1));
+    assert_eq!(got[0].0, "/rig/keyphasor");
+    assert_eq!(got[221], ("/rig/probes".to_string(), 2_000_000_000));
 
     // The same through a real shell pipe, `| head -1`.
     let out = Command::new("bash")

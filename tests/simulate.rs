@@ -237,6 +237,98 @@ fn the_fixture_recording_is_reproduced_exactly() {
         info,
         std::fs::read_to_string("fixtures/tiny-gfc.info.txt").unwrap()
     );
+    assert_doctor_clean(Path::new("fixtures/tiny-gfc.mcap"));
+}
+
+/// Asserts that the recording at `path` is clean under the doctor, that no
+/// two chunks share a log time (`mcap info` counts that as an overlap) and
+/// that every probe block is logged at its last sample.
+fn assert_doctor_clean(path: &Path) {
+    let d = crackrig::record::doctor::doctor_file(path).unwrap();
+    assert!(d.clean, "{}: {:#?}", path.display(), d.problems);
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let chunks: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .map(|c| (c.message_start_time, c.message_end_time))
+        .collect();
+    assert!(
+        chunks.windows(2).all(|w| w[0].1 < w[1].0),
+        "{}: chunks overlap: {chunks:?}",
+        path.display()
+    );
+    let rec = Recording::open(path).unwrap();
+    let mut blocks = 0;
+    for m in rec.messages() {
+        let m = m.unwrap();
+        if let Decoded::Probes(b) = m.decode().unwrap() {
+            let last = b.first_sample + b.probe_a.len() as u64 - 1;
+            let want = crackrig::record::proto::ns_from_s(last as f64 / b.sample_rate_hz);
+            assert_eq!(
+                m.log_time_ns,
+                want,
+                "{}: block {}",
+                path.display(),
+                m.sequence
+            );
+            assert_eq!(m.publish_time_ns, want);
+            blocks += 1;
+        }
+    }
+    assert!(blocks > 0, "{}", path.display());
+}
+
+#[test]
+fn every_bundled_scenario_records_in_log_time_order_and_doctor_clean() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut recorded = Vec::new();
+    let mut entries: Vec<_> = std::fs::read_dir("scenarios")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    entries.sort();
+    for file in entries {
+        let text = std::fs::read_to_string(&file).unwrap();
+        // Rig files (no name) and sweeps are not scenarios.
+        let is_scenario = text.lines().any(|l| l.starts_with("name"))
+            && !text.lines().any(|l| l.trim() == "[sweep]");
+        if !is_scenario {
+            continue;
+        }
+        let s = Scenario::from_file(&file, &[]).unwrap();
+        let out = dir.path().join(format!("{}.mcap", s.name));
+        simulate(&s, &out, &Options::default()).unwrap();
+        assert_doctor_clean(&out);
+        recorded.push(s.name);
+    }
+    assert!(recorded.len() >= 5, "{recorded:?}");
+}
+
+#[test]
+fn a_sweeps_recordings_are_doctor_clean() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = crackrig(&[
+        "sweep",
+        "fixtures/tiny-sweep.toml",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut n = 0;
+    for e in std::fs::read_dir(dir.path()).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "mcap") {
+            assert_doctor_clean(&p);
+            n += 1;
+        }
+    }
+    assert_eq!(n, 4);
 }
 
 fn crackrig(args: &[&str]) -> std::process::Output {

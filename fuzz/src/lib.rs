@@ -147,7 +147,7 @@ pub fn mcap_read(data: &[u8]) -> Outcome {
             Ok(i) => {
                 assert!(prefix.is_ok(), "info accepts what open_prefix refuses");
                 let text = i.text();
-                assert!(text.contains("Status:"));
+                assert!(text.contains("Status:") && text.contains("Doctor:"));
             }
             Err(e) => {
                 checked_error(&e.to_string(), &["byte"]);

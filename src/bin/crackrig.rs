@@ -408,6 +408,13 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
             i.problem.as_deref().unwrap_or("cut short")
         );
     }
+    if let Some(first) = i.doctor.problems.first() {
+        anyhow::bail!(
+            "{}: the doctor found {} problem(s) in the file, the first: {first}",
+            i.path,
+            i.doctor.total()
+        );
+    }
     Ok(())
 }
 

@@ -5,7 +5,9 @@
 //! intact prefix and marked incomplete rather than refused. A damaged chunk
 //! (its CRC or its zstd data) is an error that names the chunk's offset, as
 //! in replay: info reads every chunk once, since a summary that is intact
-//! says nothing about the chunks it indexes.
+//! says nothing about the chunks it indexes. Every file that reads is also
+//! put through the [`doctor`](super::doctor) (log-time order, chunk times,
+//! indexes, statistics).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -13,6 +15,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use super::doctor::{Diagnosis, doctor};
 use super::reader::Recording;
 use super::{ATTACHMENT_SCENARIO, ATTACHMENT_TRUTH};
 use crate::error::Result;
@@ -42,6 +45,9 @@ pub struct Info {
     pub scenario_toml: Option<String>,
     /// Text of the `truth.json` attachment, if present.
     pub truth_json: Option<String>,
+    /// What the doctor found in the whole file (for an incomplete file, its
+    /// missing end is among the problems).
+    pub doctor: Diagnosis,
 }
 
 /// One channel.
@@ -107,7 +113,9 @@ pub fn info(path: &Path) -> Result<Info> {
             .find(|a| a.name == name)
             .map(|a| String::from_utf8_lossy(&a.data).into_owned())
     };
+    let doctor = doctor(rec.file_bytes());
     Ok(Info {
+        doctor,
         path: path.display().to_string(),
         bytes: rec.bytes(),
         complete: rec.is_complete(),
@@ -159,6 +167,23 @@ impl Info {
         );
         let _ = writeln!(w, "End:               {:.6} s", self.end_s);
         let _ = writeln!(w, "Messages:          {}", self.messages);
+        let d = &self.doctor;
+        if d.clean {
+            let _ = writeln!(w, "Doctor:            clean");
+        } else {
+            let n = d.total();
+            let _ = writeln!(
+                w,
+                "Doctor:            {n} problem{}",
+                if n == 1 { "" } else { "s" }
+            );
+            for p in &d.problems {
+                let _ = writeln!(w, "                     {p}");
+            }
+            if d.omitted > 0 {
+                let _ = writeln!(w, "                     ... and {} more", d.omitted);
+            }
+        }
         let topic_width = self
             .channels
             .iter()
@@ -319,7 +344,8 @@ mod tests {
         assert!(problem.starts_with("truncated at byte"), "{problem}");
         assert!(info.messages > 0);
         assert_eq!(info.attachments.len(), 2);
-        assert!(info.text().contains("INCOMPLETE"), "{}", info.text());
+        let text = info.text();
+        assert!(text.contains("INCOMPLETE"), "{text}");
     }
 
     #[test]

@@ -8,9 +8,16 @@
 //! FileDescriptorSet of the schema file and its imports, so the Python `mcap`
 //! reader, `@mcap/core` and Foxglove decode the file without our code.
 //!
-//! Times are run time, from t = 0 of the run: a message's log time and
-//! publish time are its own `timestamp` in nanoseconds. Nothing depends on
-//! the wall clock, so the same input gives byte-identical files.
+//! Times are run time, from t = 0 of the run, in nanoseconds. A message's
+//! log time is when the recorder has it: its own `timestamp`, except for a
+//! probe block, which is logged when it is complete, at its last sample
+//! (its `timestamp` and `first_sample` still say when it began). Publish
+//! time equals log time: the acquisition side publishes a message when it
+//! has it. Messages are in log-time order in the file (the writer refuses
+//! one that goes back), so a reader that plays the file in file order plays
+//! it in time order; [`doctor`] checks this and the rest of the file's
+//! structure. Nothing depends on the wall clock, so the same input gives
+//! byte-identical files.
 //!
 //! | topic              | message                          | what                          |
 //! |--------------------|----------------------------------|-------------------------------|
@@ -20,10 +27,12 @@
 //! | `/truth/state`     | [`TruthState`](proto::TruthState)     | true rotor state (scoring)    |
 //! | `/truth/crack`     | [`TruthCrack`](proto::TruthCrack)     | the true crack (scoring)      |
 
+pub mod doctor;
 pub mod info;
 pub mod reader;
 pub mod writer;
 
+pub use doctor::{Check, Diagnosis, Problem, doctor};
 pub use info::{Info, info};
 pub use proto::{KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
 pub use reader::{AttachmentInfo, ChannelInfo, Decoded, RecordMessage, Recording, SchemaInfo};

@@ -184,6 +184,11 @@ impl Recording {
         self.data.len() as u64
     }
 
+    /// The whole file, as read (for [`super::doctor`]).
+    pub fn file_bytes(&self) -> &[u8] {
+        &self.data
+    }
+
     /// The channels, by id, with their message counts.
     pub fn channels(&self) -> Vec<ChannelInfo> {
         self.channels.clone()
@@ -1154,43 +1159,20 @@ mod tests {
 
     /// Every message of a sample, in the order `testutil::write` writes them.
     fn expected_messages(s: &Sample) -> Vec<(String, Decoded, u64)> {
-        let ns = |t: &Option<proto::Timestamp>| proto::timestamp_ns(t.as_ref().unwrap()).unwrap();
-        let mut out = vec![(
-            CHANNELS[4].0.to_string(),
-            Decoded::TruthCrack(s.crack.clone()),
-            ns(&s.crack.timestamp),
-        )];
-        for i in 0..s.probes.len().max(s.states.len()) {
-            if let Some(m) = s.probes.get(i) {
-                out.push((
-                    CHANNELS[0].0.into(),
-                    Decoded::Probes(m.clone()),
-                    ns(&m.timestamp),
-                ));
-            }
-            if let Some(m) = s.keyphasor.get(i) {
-                out.push((
-                    CHANNELS[1].0.into(),
-                    Decoded::Keyphasor(*m),
-                    ns(&m.timestamp),
-                ));
-            }
-            if let Some(m) = s.revolutions.get(i) {
-                out.push((
-                    CHANNELS[2].0.into(),
-                    Decoded::Revolution(*m),
-                    ns(&m.timestamp),
-                ));
-            }
-            if let Some(m) = s.states.get(i) {
-                out.push((
-                    CHANNELS[3].0.into(),
-                    Decoded::TruthState(*m),
-                    ns(&m.timestamp),
-                ));
-            }
-        }
-        out
+        testutil::in_log_time_order(s)
+            .into_iter()
+            .map(|(ns, m)| {
+                let channel = match m {
+                    Decoded::Probes(_) => 0,
+                    Decoded::Keyphasor(_) => 1,
+                    Decoded::Revolution(_) => 2,
+                    Decoded::TruthState(_) => 3,
+                    Decoded::TruthCrack(_) => 4,
+                    Decoded::Other => unreachable!(),
+                };
+                (CHANNELS[channel].0.to_string(), m, ns)
+            })
+            .collect()
     }
 
     fn all_messages(rec: &Recording) -> Vec<RecordMessage> {

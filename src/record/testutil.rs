@@ -4,7 +4,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::proto::{self, KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
-use super::writer::{RecordWriter, WriteSummary};
+use super::reader::Decoded;
+use super::writer::{RecordWriter, WriteSummary, block_log_time};
 use crate::error::Result;
 
 pub const SAMPLE_RATE_HZ: f64 = 10_000.0;
@@ -142,17 +143,12 @@ pub fn sample(n: usize) -> Sample {
     }
 }
 
-/// Writes `s`: metadata and attachments first, then the messages of every
-/// kind interleaved in index order.
-pub fn write(path: &Path, s: &Sample) -> Result<WriteSummary> {
-    let mut w = RecordWriter::create(path)?;
-    for (name, entries) in &s.metadata {
-        w.metadata(name, entries)?;
-    }
-    for (name, media, data) in &s.attachments {
-        w.attachment(name, media, data)?;
-    }
-    w.truth_crack(&s.crack)?;
+/// Every message of `s` with its log time, in the order [`write`] writes
+/// them: by log time (a block at its last sample), ties in index order with
+/// the crack first, then probes, pulses, revolutions and states.
+pub fn in_log_time_order(s: &Sample) -> Vec<(u64, Decoded)> {
+    let ns = |t: &Option<proto::Timestamp>| proto::timestamp_ns(t.as_ref().unwrap()).unwrap();
+    let mut out = vec![(ns(&s.crack.timestamp), Decoded::TruthCrack(s.crack.clone()))];
     let n = s
         .probes
         .len()
@@ -161,16 +157,41 @@ pub fn write(path: &Path, s: &Sample) -> Result<WriteSummary> {
         .max(s.states.len());
     for i in 0..n {
         if let Some(m) = s.probes.get(i) {
-            w.probes(m)?;
+            out.push((block_log_time(m).unwrap(), Decoded::Probes(m.clone())));
         }
         if let Some(m) = s.keyphasor.get(i) {
-            w.keyphasor(m)?;
+            out.push((ns(&m.timestamp), Decoded::Keyphasor(*m)));
         }
         if let Some(m) = s.revolutions.get(i) {
-            w.revolution(m)?;
+            out.push((ns(&m.timestamp), Decoded::Revolution(*m)));
         }
         if let Some(m) = s.states.get(i) {
-            w.truth_state(m)?;
+            out.push((ns(&m.timestamp), Decoded::TruthState(*m)));
+        }
+    }
+    // Stable: ties keep the order above.
+    out.sort_by_key(|(t, _)| *t);
+    out
+}
+
+/// Writes `s`: metadata and attachments first, then every message in log
+/// time order ([`in_log_time_order`]).
+pub fn write(path: &Path, s: &Sample) -> Result<WriteSummary> {
+    let mut w = RecordWriter::create(path)?;
+    for (name, entries) in &s.metadata {
+        w.metadata(name, entries)?;
+    }
+    for (name, media, data) in &s.attachments {
+        w.attachment(name, media, data)?;
+    }
+    for (_, m) in in_log_time_order(s) {
+        match &m {
+            Decoded::Probes(b) => w.probes(b)?,
+            Decoded::Keyphasor(p) => w.keyphasor(p)?,
+            Decoded::Revolution(r) => w.revolution(r)?,
+            Decoded::TruthState(t) => w.truth_state(t)?,
+            Decoded::TruthCrack(c) => w.truth_crack(c)?,
+            Decoded::Other => unreachable!("a sample holds only crackrig messages"),
         }
     }
     w.finish()

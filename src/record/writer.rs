@@ -7,6 +7,13 @@
 //! temporary file, so a reader never sees a half-written file under the final
 //! name. The output is a function of the calls alone: zstd at a fixed level,
 //! fixed chunk size, single-threaded compression, run-time timestamps.
+//!
+//! Messages are written in log-time order: a message logged before the one
+//! written ahead of it is refused, so that readers that play a file in file
+//! order (and `mcap doctor`) see time run forward. A chunk is closed by this
+//! writer, not by the mcap crate's size trigger, and only between two
+//! messages of different log times, so no two chunks share a log time and
+//! their time ranges never overlap.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -21,8 +28,12 @@ use crate::error::{Error, Result};
 
 /// zstd level of every chunk.
 pub const ZSTD_LEVEL: u32 = 3;
-/// Target uncompressed size of a chunk, in bytes.
+/// Target size of the message records of a chunk (uncompressed), in bytes:
+/// a chunk closes at the first change of log time once it holds this much.
 pub const CHUNK_SIZE: u64 = 1024 * 1024;
+/// Bytes of a message record besides its data: opcode, record length,
+/// channel id, sequence, log time and publish time.
+const MESSAGE_RECORD_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8;
 /// Library string written to the MCAP header.
 pub const LIBRARY: &str = concat!("crackrig/", env!("CARGO_PKG_VERSION"));
 
@@ -45,8 +56,13 @@ pub struct RecordWriter {
     /// the file was renamed into place.
     tmp: PathBuf,
     renamed: bool,
-    channel_ids: [u16; 5],
+    /// None until the first message (see [`Self::channel_ids`]).
+    channel_ids: Option<[u16; 5]>,
     counts: [u64; 5],
+    /// Log time of the last message written, in ns.
+    last_log_time: Option<u64>,
+    /// Bytes of message records in the open chunk.
+    chunk_bytes: u64,
     /// Reused encoding buffer.
     buf: Vec<u8>,
 }
@@ -71,8 +87,8 @@ impl WriteSummary {
 
 impl RecordWriter {
     /// Creates the file under a temporary sibling name
-    /// ([`crate::cli::claim_temp_sibling`]) and registers all schemas and
-    /// channels.
+    /// ([`crate::cli::claim_temp_sibling`]); the schemas and channels are
+    /// registered with the first message.
     pub fn create(path: &Path) -> Result<RecordWriter> {
         crate::cli::check_output_dir(path)?;
         // The finished file is renamed onto `path`: refuse at once what
@@ -98,30 +114,50 @@ impl RecordWriter {
             path: path.to_path_buf(),
             tmp,
             renamed: false,
-            channel_ids: [0; 5],
+            channel_ids: None,
             counts: [0; 5],
+            last_log_time: None,
+            chunk_bytes: 0,
             buf: Vec::with_capacity(16 * 1024),
         };
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
             .compression_threads(0)
-            .chunk_size(Some(CHUNK_SIZE))
+            // Chunks are closed by `write` (see the module documentation).
+            .chunk_size(None)
             .library(LIBRARY)
             .profile("");
-        let mut mcap = options
+        let mcap = options
             .create(BufWriter::with_capacity(256 * 1024, file))
             .map_err(|e| w.mcap_err(e))?;
+        w.mcap = Some(mcap);
+        Ok(w)
+    }
+
+    /// The channel ids, registering every schema and channel on first use.
+    /// Registered with the first message (or at the finish), they go into
+    /// its chunk: registered earlier, they would fill a chunk of their own,
+    /// closed by the metadata that follows, whose time range (0 to 0, no
+    /// messages) `mcap info` counts as overlapping the first real chunk.
+    fn channel_ids(&mut self) -> Result<[u16; 5]> {
+        if let Some(ids) = self.channel_ids {
+            return Ok(ids);
+        }
+        let Some(mcap) = self.mcap.as_mut() else {
+            return Err(self.failed());
+        };
+        let mut ids = [0; 5];
         for (i, (topic, schema)) in CHANNELS.iter().enumerate() {
             let schema_id = mcap
                 .add_schema(schema, SCHEMA_ENCODING, FILE_DESCRIPTOR_SET)
-                .map_err(|e| w.mcap_err(e))?;
-            w.channel_ids[i] = mcap
+                .map_err(|e| mcap_error(&self.tmp, e))?;
+            ids[i] = mcap
                 .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
-                .map_err(|e| w.mcap_err(e))?;
+                .map_err(|e| mcap_error(&self.tmp, e))?;
         }
-        w.mcap = Some(mcap);
-        Ok(w)
+        self.channel_ids = Some(ids);
+        Ok(ids)
     }
 
     /// The final path of the file.
@@ -129,29 +165,37 @@ impl RecordWriter {
         &self.path
     }
 
-    /// Writes a block of probe voltages (log time = its first sample).
+    /// Writes a block of probe voltages, logged at its last sample: a
+    /// recorder has a block when it is complete (its `timestamp` and
+    /// `first_sample` still say when it began).
     pub fn probes(&mut self, b: &ProbeBlock) -> Result<()> {
-        self.write(PROBES, "ProbeBlock.timestamp", &b.timestamp, b)
+        timestamp_ns("ProbeBlock.timestamp", &b.timestamp)?;
+        let time = block_log_time(b)?;
+        self.write(PROBES, "ProbeBlock log time (its last sample)", time, b)
     }
 
-    /// Writes a keyphasor pulse.
+    /// Writes a keyphasor pulse (log time = the pulse).
     pub fn keyphasor(&mut self, p: &KeyphasorPulse) -> Result<()> {
-        self.write(KEYPHASOR, "KeyphasorPulse.timestamp", &p.timestamp, p)
+        let field = "KeyphasorPulse.timestamp";
+        self.write(KEYPHASOR, field, timestamp_ns(field, &p.timestamp)?, p)
     }
 
     /// Writes the tracking result of one revolution (log time = its end).
     pub fn revolution(&mut self, r: &Revolution) -> Result<()> {
-        self.write(REVOLUTION, "Revolution.timestamp", &r.timestamp, r)
+        let field = "Revolution.timestamp";
+        self.write(REVOLUTION, field, timestamp_ns(field, &r.timestamp)?, r)
     }
 
     /// Writes a true rotor state.
     pub fn truth_state(&mut self, s: &TruthState) -> Result<()> {
-        self.write(TRUTH_STATE, "TruthState.timestamp", &s.timestamp, s)
+        let field = "TruthState.timestamp";
+        self.write(TRUTH_STATE, field, timestamp_ns(field, &s.timestamp)?, s)
     }
 
     /// Writes the true crack.
     pub fn truth_crack(&mut self, c: &TruthCrack) -> Result<()> {
-        self.write(TRUTH_CRACK, "TruthCrack.timestamp", &c.timestamp, c)
+        let field = "TruthCrack.timestamp";
+        self.write(TRUTH_CRACK, field, timestamp_ns(field, &c.timestamp)?, c)
     }
 
     /// Writes a metadata record `name` with string entries. This closes the
@@ -183,6 +227,8 @@ impl RecordWriter {
     /// Finishes the file (summary, footer), fsyncs it and renames it to the
     /// final path.
     pub fn finish(mut self) -> Result<WriteSummary> {
+        // A file without messages still lists its channels.
+        self.channel_ids()?;
         let mut mcap = self.mcap.take().ok_or_else(|| self.failed())?;
         mcap.finish().map_err(|e| self.mcap_err(e))?;
         let file = mcap
@@ -207,39 +253,51 @@ impl RecordWriter {
         })
     }
 
+    /// Writes a message logged (and published) at `time` ns; `field` names
+    /// where that time comes from, for the error if it goes back.
     fn write<M: prost::Message>(
         &mut self,
         channel: usize,
         field: &str,
-        timestamp: &Option<proto::Timestamp>,
+        time: u64,
         message: &M,
     ) -> Result<()> {
-        let time = timestamp
-            .as_ref()
-            .and_then(proto::timestamp_ns)
-            .ok_or_else(|| {
-                Error::range(
-                    field,
-                    format!("{timestamp:?}"),
-                    "must be set, at or after t = 0 of the run, with nanos in 0..1e9",
-                )
-            })?;
+        if let Some(last) = self.last_log_time
+            && time < last
+        {
+            return Err(Error::range(
+                field,
+                format!("{time} ns"),
+                format!(
+                    "must not be before the log time of the message written before it ({last} ns): a \
+                     recording is written in log-time order"
+                ),
+            ));
+        }
+        let channel_id = self.channel_ids()?[channel];
         self.buf.clear();
         message
             .encode(&mut self.buf)
             .map_err(|e| Error::io(&self.tmp, std::io::Error::other(e)))?;
         let header = mcap::records::MessageHeader {
-            channel_id: self.channel_ids[channel],
+            channel_id,
             // Per channel, counting from 0.
             sequence: self.counts[channel] as u32,
             log_time: time,
+            // The source publishes a message when the recorder logs it.
             publish_time: time,
         };
         let Some(mcap) = self.mcap.as_mut() else {
             return Err(self.failed());
         };
+        if self.chunk_bytes >= CHUNK_SIZE && self.last_log_time.is_some_and(|last| time > last) {
+            mcap.flush().map_err(|e| mcap_error(&self.tmp, e))?;
+            self.chunk_bytes = 0;
+        }
         mcap.write_to_known_channel(&header, &self.buf)
             .map_err(|e| mcap_error(&self.tmp, e))?;
+        self.chunk_bytes += MESSAGE_RECORD_OVERHEAD + self.buf.len() as u64;
+        self.last_log_time = Some(time);
         self.counts[channel] += 1;
         Ok(())
     }
@@ -276,6 +334,44 @@ impl Drop for RecordWriter {
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
+}
+
+/// A message timestamp in ns from t = 0, or an error naming `field`.
+fn timestamp_ns(field: &str, timestamp: &Option<proto::Timestamp>) -> Result<u64> {
+    timestamp
+        .as_ref()
+        .and_then(proto::timestamp_ns)
+        .ok_or_else(|| {
+            Error::range(
+                field,
+                format!("{timestamp:?}"),
+                "must be set, at or after t = 0 of the run, with nanos in 0..1e9",
+            )
+        })
+}
+
+/// The log time of a block: its last sample, `(first_sample + len - 1) /
+/// sample_rate_hz`, rounded to the ns as every other run time is, so that it
+/// equals the log time of a truth state or pulse at that sample.
+pub fn block_log_time(b: &ProbeBlock) -> Result<u64> {
+    let fs = b.sample_rate_hz;
+    if !(fs.is_finite() && fs > 0.0) {
+        return Err(Error::range(
+            "ProbeBlock.sample_rate_hz",
+            fs,
+            "must be finite and greater than 0 Hz",
+        ));
+    }
+    let n = b.probe_a.len();
+    if n == 0 || b.probe_b.len() != n || b.probe_c.len() != n {
+        return Err(Error::range(
+            "ProbeBlock.probe_a/probe_b/probe_c",
+            format!("{}/{}/{} samples", n, b.probe_b.len(), b.probe_c.len()),
+            "must hold the same number of samples, at least 1",
+        ));
+    }
+    let last = b.first_sample.saturating_add(n as u64 - 1);
+    Ok(proto::ns_from_s(last as f64 / fs))
 }
 
 fn mcap_error(path: &Path, e: mcap::McapError) -> Error {
@@ -377,6 +473,145 @@ mod tests {
         .unwrap();
         let s = w.finish().unwrap();
         assert_eq!(s.total_messages(), 1);
+    }
+
+    #[test]
+    fn a_block_is_logged_at_its_last_sample() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        let blocks = testutil::probe_blocks(3);
+        let mut w = RecordWriter::create(&path).unwrap();
+        for b in &blocks {
+            w.probes(b).unwrap();
+        }
+        w.finish().unwrap();
+        let rec = crate::record::Recording::open(&path).unwrap();
+        let times: Vec<_> = rec
+            .messages()
+            .map(|m| {
+                let m = m.unwrap();
+                (m.log_time_ns, m.publish_time_ns)
+            })
+            .collect();
+        // Blocks of 100 samples at 10 kHz: samples 99, 199, 299.
+        let want: Vec<_> = [9_900_000, 19_900_000, 29_900_000]
+            .into_iter()
+            .map(|t| (t, t))
+            .collect();
+        assert_eq!(times, want);
+        assert_eq!(block_log_time(&blocks[1]).unwrap(), 19_900_000);
+    }
+
+    #[test]
+    fn blocks_without_a_rate_or_samples_are_refused_by_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut w = RecordWriter::create(&dir.path().join("run.mcap")).unwrap();
+        let good = testutil::probe_blocks(1).remove(0);
+        for (b, field) in [
+            (
+                ProbeBlock {
+                    sample_rate_hz: 0.0,
+                    ..good.clone()
+                },
+                "ProbeBlock.sample_rate_hz",
+            ),
+            (
+                ProbeBlock {
+                    sample_rate_hz: f64::NAN,
+                    ..good.clone()
+                },
+                "ProbeBlock.sample_rate_hz",
+            ),
+            (
+                ProbeBlock {
+                    probe_a: vec![],
+                    probe_b: vec![],
+                    probe_c: vec![],
+                    ..good.clone()
+                },
+                "ProbeBlock.probe_a/probe_b/probe_c",
+            ),
+            (
+                ProbeBlock {
+                    probe_c: vec![1.0],
+                    ..good.clone()
+                },
+                "ProbeBlock.probe_a/probe_b/probe_c",
+            ),
+        ] {
+            let err = w.probes(&b).unwrap_err().to_string();
+            assert!(err.starts_with(field), "{err}");
+        }
+        w.probes(&good).unwrap();
+    }
+
+    #[test]
+    fn a_message_before_the_last_one_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        let mut w = RecordWriter::create(&path).unwrap();
+        let pulse = |ns| KeyphasorPulse {
+            timestamp: Some(proto::timestamp_from_ns(ns)),
+            revolution: 0,
+            time_s: ns as f64 * 1e-9,
+        };
+        w.keyphasor(&pulse(1000)).unwrap();
+        // The block's last sample, 9.9 ms, is after; its first, 0, is not.
+        w.probes(&testutil::probe_blocks(1)[0]).unwrap();
+        let err = w.keyphasor(&pulse(5000)).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "KeyphasorPulse.timestamp = 5000 ns is out of range: must not be before the log time of \
+             the message written before it (9900000 ns): a recording is written in log-time order"
+        );
+        // Equal times are in order, and the writer goes on.
+        w.keyphasor(&pulse(9_900_000)).unwrap();
+        let s = w.finish().unwrap();
+        assert_eq!(s.total_messages(), 3);
+    }
+
+    #[test]
+    fn chunks_close_between_log_times_so_they_never_overlap() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        let mut w = RecordWriter::create(&path).unwrap();
+        // Blocks of 10 000 samples (120 kB), each followed by a state at its
+        // last sample: a chunk that fills up on a block must not close
+        // before that state.
+        let n = 10_000u64;
+        for k in 0..40u64 {
+            let first = k * n;
+            let b = ProbeBlock {
+                timestamp: Some(proto::timestamp_from_ns(first * 100_000)),
+                first_sample: first,
+                sample_rate_hz: 10_000.0,
+                probe_a: (0..n).map(|i| (first + i) as f32).collect(),
+                probe_b: (0..n).map(|i| -((first + i) as f32)).collect(),
+                probe_c: (0..n).map(|i| (i % 17) as f32).collect(),
+                clipped_samples: 0,
+            };
+            w.probes(&b).unwrap();
+            w.truth_state(&TruthState {
+                timestamp: Some(proto::timestamp_from_ns(block_log_time(&b).unwrap())),
+                ..TruthState::default()
+            })
+            .unwrap();
+        }
+        w.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+        let chunks: Vec<_> = summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| !c.message_index_offsets.is_empty())
+            .map(|c| (c.message_start_time, c.message_end_time))
+            .collect();
+        assert!(chunks.len() >= 4, "{chunks:?}");
+        for pair in chunks.windows(2) {
+            assert!(pair[0].1 < pair[1].0, "chunks share a log time: {chunks:?}");
+        }
+        let d = crate::record::doctor(&bytes);
+        assert!(d.clean, "{:#?}", d.problems);
     }
 
     #[test]

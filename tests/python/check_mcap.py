@@ -8,11 +8,14 @@ mcap-protobuf-support`): decodes every message of every channel from the
 FileDescriptorSet embedded as the channel's schema, reads the metadata and
 the attachments, and prints a JSON summary (message counts per topic,
 metadata names, attachment names). Exits non-zero with a message if the file
-does not read, a channel has no protobuf schema, or any message fails to
-decode.
+does not read, a channel has no protobuf schema, any message fails to
+decode, a log time is not the one the recording's layout gives (a probe
+block at its last sample, every other message at its timestamp; publish
+time equal to log time), or log times go back in file order.
 """
 
 import json
+import math
 import sys
 
 try:
@@ -33,6 +36,20 @@ EXPECTED_TOPICS = {
 def fail(message):
     print(f"check_mcap.py: {message}", file=sys.stderr)
     sys.exit(1)
+
+
+def ns_from_s(s):
+    """Run time in s to ns, rounded half away from zero as crackrig does."""
+    x = s * 1e9
+    r = math.floor(x)
+    return int(r + 1 if x - r >= 0.5 else r)
+
+
+def expected_log_time(topic, decoded, ts):
+    if topic == "/rig/probes":
+        last = decoded.first_sample + len(decoded.probe_a) - 1
+        return ns_from_s(last / decoded.sample_rate_hz)
+    return ts
 
 
 def check(path):
@@ -61,6 +78,7 @@ def check(path):
 
         counts = {topic: 0 for topic in channels}
         first_fields = {}
+        latest = 0
         try:
             for schema, channel, message, decoded in reader.iter_decoded_messages(
                 log_time_order=False
@@ -71,10 +89,15 @@ def check(path):
                 if not decoded.HasField("timestamp"):
                     fail(f"{path}: {channel.topic} message {message.sequence} has no timestamp")
                 ts = decoded.timestamp.seconds * 1_000_000_000 + decoded.timestamp.nanos
-                if ts != message.log_time or message.publish_time != message.log_time:
+                want = expected_log_time(channel.topic, decoded, ts)
+                if want != message.log_time or message.publish_time != message.log_time:
                     fail(f"{path}: {channel.topic} message {message.sequence}: timestamp "
-                         f"{ts} ns, log time {message.log_time}, publish time "
-                         f"{message.publish_time}")
+                         f"{ts} ns, expected log time {want}, log time {message.log_time}, "
+                         f"publish time {message.publish_time}")
+                if message.log_time < latest:
+                    fail(f"{path}: {channel.topic} message {message.sequence}: log time "
+                         f"{message.log_time} is before {latest}, earlier in the file")
+                latest = message.log_time
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
                 if channel.topic not in first_fields:
                     first_fields[channel.topic] = sorted(
