@@ -235,13 +235,36 @@ fn log_blocks_at_first_sample(src: &str, dst: &std::path::Path) {
 }
 
 #[test]
-fn info_runs_the_doctor() {
+fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
     let fixture = "fixtures/tiny-gfc.mcap";
     let text = ok(&["info", fixture]);
     assert!(text.contains("\nDoctor:            clean\n"), "{text}");
+    assert!(
+        !text.contains("--- scenario.toml ---") && !text.contains("--- truth.json ---"),
+        "{text}"
+    );
+    let scenario = std::fs::read_to_string("fixtures/tiny-gfc.toml").unwrap();
+    let with = ok(&["info", fixture, "--scenario"]);
+    assert!(
+        with.starts_with(&text) && with.ends_with(&format!("\n--- scenario.toml ---\n{scenario}")),
+        "{with}"
+    );
+    let with = ok(&["info", fixture, "--truth"]);
+    assert!(
+        with.contains("\n--- truth.json ---\n{\n  \"clipped_samples\": 0,"),
+        "{with}"
+    );
+    assert!(!with.contains("--- scenario.toml ---"));
     let v: serde_json::Value = serde_json::from_str(&ok(&["info", fixture, "--json"])).unwrap();
     assert_eq!(v["doctor"]["clean"], true);
     assert_eq!(v["doctor"]["problems"], serde_json::json!([]));
+    assert_eq!(v["scenario_toml"].as_str(), Some(scenario.as_str()));
+    assert!(
+        v["truth_json"]
+            .as_str()
+            .unwrap()
+            .contains("\"samples\": 4001")
+    );
 
     // Blocks logged at their first sample, as recordings were before: the
     // doctor finds the 8 that are logged before pulses ahead of them.

@@ -221,7 +221,7 @@ fn the_fixture_recording_is_reproduced_exactly() {
     simulate(&scenario(&[]), &path, &Options::default()).unwrap();
     let info = crackrig::record::info(&path)
         .unwrap()
-        .text()
+        .text(&Default::default())
         .replace(&path.display().to_string(), "tiny-gfc.mcap");
     if std::env::var_os("CRACKRIG_BLESS").is_some() {
         std::fs::copy(&path, "fixtures/tiny-gfc.mcap").unwrap();

@@ -146,7 +146,11 @@ pub fn mcap_read(data: &[u8]) -> Outcome {
         match crackrig::record::info(path) {
             Ok(i) => {
                 assert!(prefix.is_ok(), "info accepts what open_prefix refuses");
-                let text = i.text();
+                let all = crackrig::record::TextOptions {
+                    scenario: true,
+                    truth: true,
+                };
+                let text = i.text(&all);
                 assert!(text.contains("Status:") && text.contains("Doctor:"));
             }
             Err(e) => {

@@ -91,9 +91,15 @@ struct SweepArgs {
 struct InfoArgs {
     /// Recording (.mcap)
     file: PathBuf,
-    /// Print JSON
+    /// Print JSON (it always holds the embedded scenario.toml and truth.json)
     #[arg(long)]
     json: bool,
+    /// Also print the embedded scenario.toml (text output)
+    #[arg(long)]
+    scenario: bool,
+    /// Also print the embedded truth.json (text output)
+    #[arg(long)]
+    truth: bool,
 }
 
 #[derive(Args)]
@@ -397,7 +403,11 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&i)?);
     } else {
-        print!("{}", i.text());
+        let show = crackrig::record::TextOptions {
+            scenario: a.scenario,
+            truth: a.truth,
+        };
+        print!("{}", i.text(&show));
     }
     // The description of an incomplete file is useful (it may still be
     // being written), but a script must not take it for a complete one.

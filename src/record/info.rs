@@ -8,6 +8,10 @@
 //! says nothing about the chunks it indexes. Every file that reads is also
 //! put through the [`doctor`](super::doctor) (log-time order, chunk times,
 //! indexes, statistics).
+//!
+//! The text shows the embedded `scenario.toml` and `truth.json` only when
+//! asked ([`TextOptions`]); the JSON always carries both, as strings, since
+//! a program reads the fields it wants and one call should give it all.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -48,6 +52,15 @@ pub struct Info {
     /// What the doctor found in the whole file (for an incomplete file, its
     /// missing end is among the problems).
     pub doctor: Diagnosis,
+}
+
+/// What [`Info::text`] shows besides the summary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TextOptions {
+    /// The embedded `scenario.toml`.
+    pub scenario: bool,
+    /// The embedded `truth.json`.
+    pub truth: bool,
 }
 
 /// One channel.
@@ -143,8 +156,9 @@ pub fn info(path: &Path) -> Result<Info> {
 }
 
 impl Info {
-    /// A human-readable report, like `ros2 bag info`.
-    pub fn text(&self) -> String {
+    /// A human-readable report, like `ros2 bag info`, with the embedded
+    /// texts that `show` asks for.
+    pub fn text(&self, show: &TextOptions) -> String {
         let mut s = String::new();
         let w = &mut s;
         let _ = writeln!(w, "Files:             {}", self.path);
@@ -252,15 +266,23 @@ impl Info {
                 human_bytes(a.bytes)
             );
         }
-        for (name, text) in [
-            (ATTACHMENT_SCENARIO, &self.scenario_toml),
-            (ATTACHMENT_TRUTH, &self.truth_json),
+        for (name, text, shown) in [
+            (ATTACHMENT_SCENARIO, &self.scenario_toml, show.scenario),
+            (ATTACHMENT_TRUTH, &self.truth_json, show.truth),
         ] {
-            if let Some(text) = text {
-                let _ = writeln!(w, "\n--- {name} ---");
-                let _ = write!(w, "{text}");
-                if !text.ends_with('\n') {
-                    let _ = writeln!(w);
+            if !shown {
+                continue;
+            }
+            let _ = writeln!(w, "\n--- {name} ---");
+            match text {
+                Some(text) => {
+                    let _ = write!(w, "{text}");
+                    if !text.ends_with('\n') {
+                        let _ = writeln!(w);
+                    }
+                }
+                None => {
+                    let _ = writeln!(w, "(the recording has no {name} attachment)");
                 }
             }
         }
@@ -314,7 +336,10 @@ mod tests {
         assert_eq!(info.scenario_toml.as_deref(), Some(testutil::SCENARIO_TOML));
         assert_eq!(info.truth_json.as_deref(), Some(testutil::TRUTH_JSON));
 
-        let text = info.text();
+        let text = info.text(&TextOptions {
+            scenario: false,
+            truth: true,
+        });
         for needle in [
             "Topic: /rig/probes",
             "crackrig.v1.ProbeBlock",
@@ -322,12 +347,41 @@ mod tests {
             "scenario.toml | application/toml",
             "--- truth.json ---",
             "crack.model",
+            "Doctor:            clean",
         ] {
             assert!(text.contains(needle), "{needle:?} missing from\n{text}");
         }
+        assert!(!text.contains("--- scenario.toml ---"), "{text}");
+        // The embedded texts only on request.
+        let summary = info.text(&TextOptions::default());
+        assert!(text.starts_with(&summary), "{summary}");
+        assert!(!summary.contains("\n--- "), "{summary}");
+        let scenario = info.text(&TextOptions {
+            scenario: true,
+            truth: false,
+        });
+        assert_eq!(
+            scenario,
+            format!(
+                "{summary}\n--- scenario.toml ---\n{}",
+                testutil::SCENARIO_TOML
+            )
+        );
+        let mut bare = info.clone();
+        bare.truth_json = None;
+        let text = bare.text(&TextOptions {
+            scenario: false,
+            truth: true,
+        });
+        assert!(
+            text.ends_with("\n--- truth.json ---\n(the recording has no truth.json attachment)\n"),
+            "{text}"
+        );
         let json = serde_json::to_value(&info).unwrap();
         assert_eq!(json["channels"][0]["topic"], "/rig/probes");
         assert_eq!(json["complete"], true);
+        assert_eq!(json["scenario_toml"], testutil::SCENARIO_TOML);
+        assert_eq!(json["doctor"]["clean"], true);
     }
 
     #[test]
@@ -344,7 +398,7 @@ mod tests {
         assert!(problem.starts_with("truncated at byte"), "{problem}");
         assert!(info.messages > 0);
         assert_eq!(info.attachments.len(), 2);
-        let text = info.text();
+        let text = info.text(&TextOptions::default());
         assert!(text.contains("INCOMPLETE"), "{text}");
     }
 

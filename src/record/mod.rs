@@ -33,7 +33,7 @@ pub mod reader;
 pub mod writer;
 
 pub use doctor::{Check, Diagnosis, Problem, doctor};
-pub use info::{Info, info};
+pub use info::{Info, TextOptions, info};
 pub use proto::{KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
 pub use reader::{AttachmentInfo, ChannelInfo, Decoded, RecordMessage, Recording, SchemaInfo};
 pub use writer::{RecordWriter, WriteSummary};
