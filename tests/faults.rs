@@ -171,23 +171,23 @@ fn records(data: &[u8]) -> Vec<(usize, u8, usize)> {
 
 const OP_CHUNK: u8 = 0x06;
 
-/// A 10 s recording at 10 kHz (three chunks), simulated once per test run.
+/// A 15 s recording at 10 kHz (three chunks), simulated once per test run.
 fn three_chunks() -> &'static Path {
     static PATH: OnceLock<PathBuf> = OnceLock::new();
     PATH.get_or_init(|| {
-        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("faults-10s.mcap");
+        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("faults-15s.mcap");
         crackrig(&[
             "simulate",
             "fixtures/tiny-gfc.toml",
             "-o",
             s(&path),
             "--set",
-            "speed.duration_s=10",
+            "speed.duration_s=15",
             "--set",
             "daq.sample_rate_hz=10000",
             "--force",
         ])
-        .succeeded("simulating the 10 s recording");
+        .succeeded("simulating the 15 s recording");
         path
     })
 }

@@ -28,7 +28,7 @@ use super::reader::CHUNK_LIMIT;
 use crate::error::{Error, Result};
 
 /// Problems kept per [`Check`]; the rest are counted in
-/// [`Diagnosis::omitted`] (a file out of order has one per message).
+/// [`DoctorReport::omitted`] (a file out of order has one per message).
 pub const MAX_PER_CHECK: usize = 20;
 
 /// What a [`Problem`] is about.
@@ -90,8 +90,8 @@ impl fmt::Display for Problem {
 }
 
 /// What the doctor found.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize)]
-pub struct Diagnosis {
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct DoctorReport {
     /// No problem at all.
     pub clean: bool,
     /// The problems, in the order found, at most [`MAX_PER_CHECK`] per check.
@@ -100,7 +100,7 @@ pub struct Diagnosis {
     pub omitted: u64,
 }
 
-impl Diagnosis {
+impl DoctorReport {
     /// Problems found in all, kept or not.
     pub fn total(&self) -> u64 {
         self.problems.len() as u64 + self.omitted
@@ -108,7 +108,7 @@ impl Diagnosis {
 }
 
 /// Checks the MCAP file in `bytes`. See the module documentation.
-pub fn doctor(bytes: &[u8]) -> Diagnosis {
+pub fn doctor(bytes: &[u8]) -> DoctorReport {
     let mut d = Doctor::new(bytes);
     // After an error that stops the walk, what was not read is unknown,
     // not missing: the checks against the summary would only repeat it.
@@ -120,7 +120,7 @@ pub fn doctor(bytes: &[u8]) -> Diagnosis {
         d.check_statistics();
     }
     let clean = d.problems.is_empty() && d.omitted == 0;
-    Diagnosis {
+    DoctorReport {
         clean,
         problems: d.problems,
         omitted: d.omitted,
@@ -128,7 +128,7 @@ pub fn doctor(bytes: &[u8]) -> Diagnosis {
 }
 
 /// Reads the file at `path` and checks it.
-pub fn doctor_file(path: &Path) -> Result<Diagnosis> {
+pub fn doctor_file(path: &Path) -> Result<DoctorReport> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     Ok(doctor(&bytes))
 }
@@ -987,7 +987,7 @@ mod tests {
         std::fs::read(&path).unwrap()
     }
 
-    fn checks(d: &Diagnosis) -> BTreeSet<Check> {
+    fn checks(d: &DoctorReport) -> BTreeSet<Check> {
         d.problems.iter().map(|p| p.check).collect()
     }
 
@@ -1361,7 +1361,7 @@ mod tests {
     }
 
     #[test]
-    fn diagnosis_json_names_the_checks() {
+    fn the_report_json_names_the_checks() {
         let d = doctor(&other_writer(mcap::WriteOptions::new(), &[20, 10]));
         let v = serde_json::to_value(&d).unwrap();
         assert_eq!(v["clean"], false);

@@ -19,7 +19,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::doctor::{Diagnosis, doctor};
+use super::doctor::{DoctorReport, doctor};
 use super::reader::Recording;
 use super::{ATTACHMENT_SCENARIO, ATTACHMENT_TRUTH};
 use crate::error::Result;
@@ -51,7 +51,7 @@ pub struct Info {
     pub truth_json: Option<String>,
     /// What the doctor found in the whole file (for an incomplete file, its
     /// missing end is among the problems).
-    pub doctor: Diagnosis,
+    pub doctor: DoctorReport,
 }
 
 /// What [`Info::text`] shows besides the summary.

@@ -32,7 +32,7 @@ pub mod info;
 pub mod reader;
 pub mod writer;
 
-pub use doctor::{Check, Diagnosis, Problem, doctor};
+pub use doctor::{Check, DoctorReport, Problem, doctor};
 pub use info::{Info, TextOptions, info};
 pub use proto::{KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
 pub use reader::{AttachmentInfo, ChannelInfo, Decoded, RecordMessage, Recording, SchemaInfo};
