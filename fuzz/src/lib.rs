@@ -146,8 +146,12 @@ pub fn mcap_read(data: &[u8]) -> Outcome {
         match crackrig::record::info(path) {
             Ok(i) => {
                 assert!(prefix.is_ok(), "info accepts what open_prefix refuses");
-                let text = i.text();
-                assert!(text.contains("Status:"));
+                let all = crackrig::record::TextOptions {
+                    scenario: true,
+                    truth: true,
+                };
+                let text = i.text(&all);
+                assert!(text.contains("Status:") && text.contains("Doctor:"));
             }
             Err(e) => {
                 checked_error(&e.to_string(), &["byte"]);

@@ -94,9 +94,15 @@ struct SweepArgs {
 struct InfoArgs {
     /// Recording (.mcap)
     file: PathBuf,
-    /// Print JSON
+    /// Print JSON (it always holds the embedded scenario.toml and truth.json)
     #[arg(long)]
     json: bool,
+    /// Also print the embedded scenario.toml (text output)
+    #[arg(long)]
+    scenario: bool,
+    /// Also print the embedded truth.json (text output)
+    #[arg(long)]
+    truth: bool,
 }
 
 #[derive(Args)]
@@ -425,7 +431,11 @@ fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
     if a.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&i)?)?;
     } else {
-        write!(out, "{}", i.text())?;
+        let show = crackrig::record::TextOptions {
+            scenario: a.scenario,
+            truth: a.truth,
+        };
+        write!(out, "{}", i.text(&show))?;
     }
     // The description of an incomplete file is useful (it may still be
     // being written), but a script must not take it for a complete one.
@@ -435,6 +445,16 @@ fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
             problem: format!(
                 "incomplete ({}): the description above is of its intact prefix",
                 i.problem.as_deref().unwrap_or("cut short")
+            ),
+        }
+        .into());
+    }
+    if let Some(first) = i.doctor.problems.first() {
+        return Err(Error::Damaged {
+            path: i.path.clone(),
+            problem: format!(
+                "the doctor found {} problem(s) in the file, the first: {first}",
+                i.doctor.total()
             ),
         }
         .into());
