@@ -619,47 +619,26 @@ fn old_plot_flag_spellings_still_work() {
     let r = dir.path().join("r");
     crackdiag(&["report", FIXTURE, "-o", s(&r)]).succeeded("report -o DIR");
     assert!(r.join("bode.png").is_file());
+}
 
 /// A copy of the recording `src` in the layout before messages were in
 /// log-time order: each probe block logged at its first sample.
 fn log_blocks_at_first_sample(src: &str, dst: &std::path::Path) {
     use prost::Message as _;
     let bytes = std::fs::read(src).unwrap();
-    let file = std::io::BufWriter::new(std::fs::File::create(dst).unwrap());
-    let mut w = mcap::WriteOptions::new()
-        .library("test")
-        .create(file)
-        .unwrap();
-    let mut ids = std::collections::HashMap::new();
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        let id = *ids.entry(m.channel.id).or_insert_with(|| {
-            let schema = m.channel.schema.as_ref().unwrap();
-            let sid = w
-                .add_schema(&schema.name, &schema.encoding, &schema.data)
-                .unwrap();
-            w.add_channel(
-                sid,
-                &m.channel.topic,
-                &m.channel.message_encoding,
-                &m.channel.metadata,
-            )
-            .unwrap()
-        });
-        let mut log_time = m.log_time;
-        if m.channel.topic == "/rig/probes" {
-            let b = crackrig::record::ProbeBlock::decode(&*m.data).unwrap();
-            log_time = crackrig::record::proto::timestamp_ns(&b.timestamp.unwrap()).unwrap();
-        }
-        let header = mcap::records::MessageHeader {
-            channel_id: id,
-            sequence: m.sequence,
-            log_time,
-            publish_time: log_time,
-        };
-        w.write_to_known_channel(&header, &m.data).unwrap();
-    }
-    w.finish().unwrap();
+    common::rewrite_recording(
+        &bytes,
+        dst,
+        |m| {
+            Some(if m.channel.topic == "/rig/probes" {
+                let b = crackrig::record::ProbeBlock::decode(&*m.data).unwrap();
+                crackrig::record::proto::timestamp_ns(&b.timestamp.unwrap()).unwrap()
+            } else {
+                m.log_time
+            })
+        },
+        |_| false,
+    );
 }
 
 #[test]
@@ -702,7 +681,7 @@ fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
     let old = old.to_str().unwrap();
     let out = crackrig(&["info", old]);
     assert!(!out.status.success());
-    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stdout = out.stdout_text();
     assert!(
         stdout.contains("\nDoctor:            8 problems\n"),
         "{stdout}"
@@ -711,8 +690,9 @@ fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
         stdout.contains("log_time_order: Message.log_time 0 on \"/rig/probes\" (sequence 0)"),
         "{stdout}"
     );
-    let stderr = String::from_utf8(out.stderr).unwrap();
+    let stderr = &out.stderr;
     assert!(stderr.contains("the doctor found 8 problem(s)"), "{stderr}");
+    assert_eq!(out.code(), Some(DAMAGED), "{stderr}");
     let out = crackrig(&["info", old, "--json"]);
     assert!(!out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -3,6 +3,8 @@
 //! the paper method's sweep correction, scoring over a noise sweep (and of
 //! external estimates), and hostile files.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -174,46 +176,12 @@ fn paper_method_finds_the_crack_on_a_dwell_and_corrects_a_sweep() {
 /// metadata record, no truth.json attachment.
 fn strip_truth(src: &Path, dst: &Path) {
     let bytes = std::fs::read(src).unwrap();
-    let mut w =
-        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let mut ids = std::collections::HashMap::new();
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        if m.channel.topic.starts_with("/truth") {
-            continue;
-        }
-        let id = *ids.entry(m.channel.id).or_insert_with(|| {
-            let schema = m.channel.schema.as_ref().unwrap();
-            let sid = w
-                .add_schema(&schema.name, &schema.encoding, &schema.data)
-                .unwrap();
-            w.add_channel(
-                sid,
-                &m.channel.topic,
-                &m.channel.message_encoding,
-                &m.channel.metadata,
-            )
-            .unwrap()
-        });
-        w.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id: id,
-                sequence: m.sequence,
-                log_time: m.log_time,
-                publish_time: m.publish_time,
-            },
-            &m.data,
-        )
-        .unwrap();
-    }
-    for idx in &summary.metadata_indexes {
-        let md = mcap::read::metadata(&bytes, idx).unwrap();
-        if md.name != "truth" {
-            w.write_metadata(&md).unwrap();
-        }
-    }
-    w.finish().unwrap();
+    common::rewrite_recording(
+        &bytes,
+        dst,
+        |m| (!m.channel.topic.starts_with("/truth")).then_some(m.log_time),
+        |name| name != "truth",
+    );
 }
 
 #[test]

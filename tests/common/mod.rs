@@ -156,3 +156,54 @@ pub fn with_closed_stdout(bin: &str, args: &[&str]) -> Run {
         .unwrap_or_else(|e| panic!("{what}: {e}"));
     finish(child, &what, DEADLINE)
 }
+
+/// Writes a copy of the recording `bytes` to `dst` through the mcap
+/// crate's writer: each message for which `log_time` gives a time is kept
+/// with that log (and publish) time, the others are dropped, and the
+/// metadata records whose name `keep_metadata` accepts are copied. Tests
+/// use it to make files of another layout or with parts taken out.
+pub fn rewrite_recording(
+    bytes: &[u8],
+    dst: &std::path::Path,
+    log_time: impl Fn(&mcap::Message) -> Option<u64>,
+    keep_metadata: impl Fn(&str) -> bool,
+) {
+    let file = std::io::BufWriter::new(std::fs::File::create(dst).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .library("test")
+        .create(file)
+        .unwrap();
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    let mut ids = std::collections::HashMap::new();
+    for m in mcap::MessageStream::new(bytes).unwrap() {
+        let m = m.unwrap();
+        let Some(t) = log_time(&m) else { continue };
+        let id = *ids.entry(m.channel.id).or_insert_with(|| {
+            let schema = m.channel.schema.as_ref().unwrap();
+            let sid = w
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .unwrap();
+            w.add_channel(
+                sid,
+                &m.channel.topic,
+                &m.channel.message_encoding,
+                &m.channel.metadata,
+            )
+            .unwrap()
+        });
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: t,
+            publish_time: t,
+        };
+        w.write_to_known_channel(&header, &m.data).unwrap();
+    }
+    for idx in &summary.metadata_indexes {
+        let md = mcap::read::metadata(bytes, idx).unwrap();
+        if keep_metadata(&md.name) {
+            w.write_metadata(&md).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
