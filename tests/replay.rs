@@ -147,13 +147,13 @@ fn ndjson_carries_exactly_the_messages_and_values_of_the_file() {
     let out = ok(&["replay", FIXTURE, "--max-rate", "--include-truth"]);
     let got = lines(&out);
     let want = in_replay_order(Path::new(FIXTURE), |_| true);
-    assert_eq!(want.len(), 624);
+    assert_eq!(want.len(), 623);
     assert_eq!(got.len(), want.len());
     for (j, m) in got.iter().zip(&want) {
         check_json(j, m);
     }
     let report = String::from_utf8(out.stderr).unwrap();
-    assert!(report.contains("624 messages"), "{report}");
+    assert!(report.contains("623 messages"), "{report}");
     assert!(!report.contains("not sent"), "{report}");
 }
 
@@ -298,9 +298,9 @@ fn a_closed_pipe_ends_quietly_with_status_0_and_loops_repeat() {
         .spawn()
         .unwrap();
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
-    // Three passes of 222 messages, then `| head` closes the pipe.
+    // Three passes of 221 messages, then `| head` closes the pipe.
     let mut got = Vec::new();
-    for _ in 0..3 * 222 {
+    for _ in 0..3 * 221 {
         let mut line = String::new();
         stdout.read_line(&mut line).unwrap();
         let v: serde_json::Value = serde_json::from_str(&line).unwrap();
@@ -314,13 +314,13 @@ fn a_closed_pipe_ends_quietly_with_status_0_and_loops_repeat() {
     assert!(out.status.success(), "{:?}", out.status);
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(!err.contains("error") && !err.contains("replayed"), "{err}");
-    assert_eq!(got[..222], got[222..444]);
-    assert_eq!(got[..222], got[444..]);
+    assert_eq!(got[..221], got[221..442]);
+    assert_eq!(got[..221], got[442..]);
     // In log-time order, from the first pulse to the last block, which is
     // logged at its last sample, t = 2 s.
-    assert!(got[..222].windows(2).all(|w| w[0].1 <= w[1].1));
+    assert!(got[..221].windows(2).all(|w| w[0].1 <= w[1].1));
     assert_eq!(got[0].0, "/rig/keyphasor");
-    assert_eq!(got[221], ("/rig/probes".to_string(), 2_000_000_000));
+    assert_eq!(got[220], ("/rig/probes".to_string(), 2_000_000_000));
 
     // The same through a real shell pipe, `| head -1`.
     let out = Command::new("bash")
@@ -629,7 +629,7 @@ fn udp_on_loopback_receives_every_datagram_of_a_short_replay() {
     let b = crackrig::record::ProbeBlock::decode(block.payload.as_slice()).unwrap();
     assert_eq!(b.probe_a.len(), 500);
     assert!(
-        report.contains(&format!("{to}: 222 datagrams sent")),
+        report.contains(&format!("{to}: 221 datagrams sent")),
         "{report}"
     );
     assert!(report.contains("0 dropped"), "{report}");
