@@ -991,6 +991,12 @@ mod tests {
         d.problems.iter().map(|p| p.check).collect()
     }
 
+    /// The checks that found problems are exactly `want`.
+    fn assert_checks(d: &DoctorReport, want: &[Check]) {
+        let want: BTreeSet<Check> = want.iter().copied().collect();
+        assert_eq!(checks(d), want, "{:#?}", d.problems);
+    }
+
     fn u64_at(b: &[u8], at: usize) -> u64 {
         u64::from_le_bytes(b[at..at + 8].try_into().unwrap())
     }
@@ -1111,12 +1117,7 @@ mod tests {
     #[test]
     fn messages_that_go_back_in_time_are_found_and_counted() {
         let d = doctor(&other_writer(mcap::WriteOptions::new(), &[20, 10, 30]));
-        assert_eq!(
-            checks(&d),
-            BTreeSet::from([Check::LogTimeOrder]),
-            "{:#?}",
-            d.problems
-        );
+        assert_checks(&d, &[Check::LogTimeOrder]);
         assert_eq!(d.total(), 1);
         assert!(
             d.problems[0]
@@ -1148,12 +1149,7 @@ mod tests {
             .repeat_channels(false)
             .repeat_schemas(false);
         let d = doctor(&other_writer(options, &[1, 2, 3]));
-        assert_eq!(
-            checks(&d),
-            BTreeSet::from([Check::ChunkIndex]),
-            "{:#?}",
-            d.problems
-        );
+        assert_checks(&d, &[Check::ChunkIndex]);
         let text: Vec<String> = d.problems.iter().map(|p| p.to_string()).collect();
         assert!(text.iter().any(|m| m.contains("channel 1,")), "{text:#?}");
         assert!(text.iter().any(|m| m.contains("schema 1,")), "{text:#?}");
@@ -1215,12 +1211,7 @@ mod tests {
         add_u64(&mut b, ci.chunk_start_offset as usize + 17, 1);
         unseal(&mut b);
         let d = doctor(&b);
-        assert_eq!(
-            checks(&d),
-            BTreeSet::from([Check::ChunkTimes, Check::ChunkIndex]),
-            "{:#?}",
-            d.problems
-        );
+        assert_checks(&d, &[Check::ChunkTimes, Check::ChunkIndex]);
         assert!(
             d.problems[0].message.contains("message_end_time"),
             "{}",
@@ -1238,12 +1229,7 @@ mod tests {
         add_u64(&mut b, at as usize + 15 + 8, 1);
         unseal(&mut b);
         let d = doctor(&b);
-        assert_eq!(
-            checks(&d),
-            BTreeSet::from([Check::MessageIndex]),
-            "{:#?}",
-            d.problems
-        );
+        assert_checks(&d, &[Check::MessageIndex]);
         // The entry points nowhere, and its message is left unindexed.
         assert_eq!(d.total(), 2, "{:#?}", d.problems);
         // A log time that is not the message's.
@@ -1251,12 +1237,7 @@ mod tests {
         add_u64(&mut b, at as usize + 15, 1);
         unseal(&mut b);
         let d = doctor(&b);
-        assert_eq!(
-            checks(&d),
-            BTreeSet::from([Check::MessageIndex]),
-            "{:#?}",
-            d.problems
-        );
+        assert_checks(&d, &[Check::MessageIndex]);
         assert!(
             d.problems[0].message.contains("points at a message"),
             "{}",
@@ -1320,12 +1301,7 @@ mod tests {
         b[at] ^= 1;
         unseal(&mut b);
         let d = doctor(&b);
-        assert_eq!(
-            checks(&d),
-            BTreeSet::from([Check::Integrity]),
-            "{:#?}",
-            d.problems
-        );
+        assert_checks(&d, &[Check::Integrity]);
         assert!(
             d.problems[0].message.contains("Attachment CRC failed"),
             "{}",
