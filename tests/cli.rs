@@ -363,22 +363,7 @@ fn an_io_cause_is_stated_once() {
 /// A 10 s recording at 10 kHz (three chunks) cut to two thirds of its
 /// bytes: a recording cut short with an intact prefix to analyse.
 fn cut_fixture(dir: &Path) -> PathBuf {
-    static WHOLE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    let whole = WHOLE.get_or_init(|| {
-        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-10s.mcap");
-        ok(&[
-            "simulate",
-            "fixtures/tiny-gfc.toml",
-            "-o",
-            s(&path),
-            "--set",
-            "speed.duration_s=10",
-            "--set",
-            "daq.sample_rate_hz=10000",
-            "--force",
-        ]);
-        path
-    });
+    let whole = common::ten_seconds();
     let bytes = std::fs::read(whole).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();

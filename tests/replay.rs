@@ -7,14 +7,13 @@
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Read};
 use std::net::UdpSocket;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{DAMAGED, FAILURE};
+use common::{DAMAGED, FAILURE, ten_seconds};
 use crackrig::record::{Decoded, RecordMessage, Recording, SCHEMA_PROBES};
 use prost::Message as _;
 
@@ -66,26 +65,6 @@ fn in_replay_order(path: &Path, keep: impl Fn(&str) -> bool) -> Vec<RecordMessag
 
 fn not_truth(topic: &str) -> bool {
     !topic.starts_with("/truth/")
-}
-
-/// A 10 s recording at 10 kHz (three chunks), simulated once per test run.
-fn ten_seconds() -> &'static Path {
-    static PATH: OnceLock<PathBuf> = OnceLock::new();
-    PATH.get_or_init(|| {
-        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("replay-10s.mcap");
-        ok(&[
-            "simulate",
-            "fixtures/tiny-gfc.toml",
-            "-o",
-            path.to_str().unwrap(),
-            "--set",
-            "speed.duration_s=10",
-            "--set",
-            "daq.sample_rate_hz=10000",
-            "--force",
-        ]);
-        path
-    })
 }
 
 fn lines(out: &Output) -> Vec<serde_json::Value> {

@@ -207,3 +207,26 @@ pub fn rewrite_recording(
     }
     w.finish().unwrap();
 }
+
+/// A 10 s recording at 10 kHz (three chunks), simulated once per test
+/// binary (the file name carries the test crate's name).
+pub fn ten_seconds() -> &'static std::path::Path {
+    static PATH: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| {
+        let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(concat!(env!("CARGO_CRATE_NAME"), "-10s.mcap"));
+        crackrig(&[
+            "simulate",
+            "fixtures/tiny-gfc.toml",
+            "-o",
+            path.to_str().unwrap(),
+            "--set",
+            "speed.duration_s=10",
+            "--set",
+            "daq.sample_rate_hz=10000",
+            "--force",
+        ])
+        .succeeded("simulate a 10 s recording");
+        path
+    })
+}
