@@ -201,16 +201,15 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
     let dof = r.len().saturating_sub(3).max(1);
     let chi2_reduced = chi2 / dof as f64;
     let inflate = chi2_reduced.max(1.0);
-    let numerical = best
-        .jacobian
-        .as_deref()
-        .and_then(|j| numerical_error(j, &r, data, &full, d, l))
-        .unwrap_or_else(Vector2::zeros);
     let cov = best
         .jacobian
         .as_deref()
-        .and_then(|j| covariance(j, &r, inflate))
-        .map(|c| c + numerical * numerical.transpose() * 2.0)
+        .and_then(|j| {
+            let h_inv = normal_matrix(j).try_inverse()?;
+            let numerical =
+                numerical_error(j, &h_inv, &r, data, &full, d, l).unwrap_or_else(Vector2::zeros);
+            Some(covariance(j, &h_inv, &r, inflate) + numerical * numerical.transpose() * 2.0)
+        })
         .unwrap_or_else(|| Matrix2::from_diagonal_element(f64::INFINITY));
     let (sd, sl) = (cov[(0, 0)].max(0.0).sqrt(), cov[(1, 1)].max(0.0).sqrt());
     let alternatives: Vec<Alternative> = refined
@@ -371,13 +370,12 @@ fn levenberg_marquardt(obj: &Objective, d0: f64, l0: f64) -> Minimum {
 /// barely raising chi2. Sums over blocks of about `sqrt(n)` points see that
 /// correlation; with independent residuals they estimate the same matrix as
 /// the first form. `B / (B - 3)` corrects for the three fitted parameters.
-fn covariance(jacobian: &[[f64; 2]], r: &[f64], inflate: f64) -> Option<Matrix2<f64>> {
-    let mut h = Matrix2::zeros();
-    for row in jacobian {
-        let j = Vector2::new(row[0], row[1]);
-        h += j * j.transpose();
-    }
-    let h_inv = h.try_inverse()?;
+fn covariance(
+    jacobian: &[[f64; 2]],
+    h_inv: &Matrix2<f64>,
+    r: &[f64],
+    inflate: f64,
+) -> Matrix2<f64> {
     // Residuals come 4 to a point; a block is a whole number of points.
     let points = r.len() / 4;
     let block = ((points as f64).sqrt().ceil() as usize).max(1) * 4;
@@ -392,10 +390,18 @@ fn covariance(jacobian: &[[f64; 2]], r: &[f64], inflate: f64) -> Option<Matrix2<
     }
     let noise = h_inv * inflate;
     if blocks <= 6 {
-        return Some(noise);
+        return noise;
     }
     let sandwich = h_inv * meat * h_inv * (blocks as f64 / (blocks - 3) as f64);
-    Some(psd_max(&noise, &sandwich))
+    psd_max(&noise, &sandwich)
+}
+
+/// `H = J^T J` of the Jacobian's rows.
+fn normal_matrix(jacobian: &[[f64; 2]]) -> Matrix2<f64> {
+    jacobian.iter().fold(Matrix2::zeros(), |h, row| {
+        let j = Vector2::new(row[0], row[1]);
+        h + j * j.transpose()
+    })
 }
 
 /// The analyzer's own discretisation error in (depth, location): the shift
@@ -411,6 +417,7 @@ fn covariance(jacobian: &[[f64; 2]], r: &[f64], inflate: f64) -> Option<Matrix2<
 /// see). With noise the term is negligible.
 fn numerical_error(
     jacobian: &[[f64; 2]],
+    h_inv: &Matrix2<f64>,
     r: &[f64],
     data: &FitData,
     obj: &Objective,
@@ -425,14 +432,14 @@ fn numerical_error(
     let rotor = obj.space.rotor(d, l)?;
     obj.evaluations.fetch_add(1, Ordering::Relaxed);
     let (r_fine, _) = residuals(&fine.points, &model_curve(&rotor, &fine));
-    let mut h = Matrix2::zeros();
-    let mut g = Vector2::zeros();
-    for ((row, &a), &b) in jacobian.iter().zip(r).zip(&r_fine) {
-        let j = Vector2::new(row[0], row[1]);
-        h += j * j.transpose();
-        g += j * (a - b);
-    }
-    Some(h.try_inverse()? * g)
+    let g = jacobian
+        .iter()
+        .zip(r)
+        .zip(&r_fine)
+        .fold(Vector2::zeros(), |g, ((row, &a), &b)| {
+            g + Vector2::new(row[0], row[1]) * (a - b)
+        });
+    Some(h_inv * g)
 }
 
 /// A covariance at least as large as both `a` and `b` in every direction:

@@ -187,8 +187,17 @@ pub fn diagnose(path: &Path, opts: &Options) -> Result<(Diagnosis, Analysis)> {
     Ok((d, a))
 }
 
-/// The diagnosis of an analysed recording (no truth is looked at).
+/// The diagnosis of an analysed recording (no truth is looked at), with the
+/// warnings of what it found.
 pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
+    let mut d = estimate(a, opts, file)?;
+    d.warnings = warnings::warnings(a, d.detected, d.fit.as_ref());
+    Ok(d)
+}
+
+/// [`diagnose_analysis`] before the warnings: detection, then the estimate
+/// by the chosen method where there is a crack to estimate.
+fn estimate(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
     let cal = &a.signals.calibration;
     let space = CrackSpace::new(&cal.rig, opts.assume, opts.convention);
     let mut notes = Vec::new();
@@ -246,7 +255,7 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
         stated_noise_rad_rms: cal.stated_noise_rad_rms,
         truth: None,
         error: None,
-        warnings: warnings::warnings(a, a.detection.detected, None),
+        warnings: Vec::new(),
         notes,
     };
     if a.profile.kind == analysis::ProfileKind::Constant {
@@ -311,7 +320,6 @@ pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Dia
                     depth_std_pp: Some(r.depth_std_pp),
                     location_std_mm: Some(r.location_std_mm),
                 });
-                d.warnings = warnings::warnings(a, d.detected, Some(&r));
                 d.fit = Some(r);
             }
         }
