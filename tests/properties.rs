@@ -362,7 +362,7 @@ proptest! {
 // Scenario files.
 
 /// One scenario file as key = value text per table, every value in range
-/// (the ranges of src/scenario/mod.rs, src/rig.rs and src/crack).
+/// (the ranges of src/scenario/, src/rig.rs and src/crack).
 #[derive(Debug, Clone)]
 struct ScenarioText {
     tables: Vec<(&'static str, Vec<(&'static str, String)>)>,
