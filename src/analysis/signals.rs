@@ -163,7 +163,7 @@ impl Signals {
 
 /// Probe blocks and keyphasor pulses in time order; an error names what is
 /// missing when a file has neither.
-fn collect(rec: &Recording) -> Result<(Vec<ProbeBlock>, Vec<KeyphasorPulse>)> {
+pub(crate) fn collect(rec: &Recording) -> Result<(Vec<ProbeBlock>, Vec<KeyphasorPulse>)> {
     let mut blocks = Vec::new();
     let mut pulses = Vec::new();
     for m in rec.messages() {
