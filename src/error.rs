@@ -53,6 +53,20 @@ pub enum Error {
     /// manifest holds.
     #[error("{path}: {problem}")]
     Damaged { path: String, problem: String },
+    /// A calibrated rig that cannot be the machine a recording was made on
+    /// (a rig file for another geometry or probe count): `given` is the
+    /// calibrated rig's value, `recorded` the recording's, `allowed` the
+    /// range that would be accepted.
+    #[error(
+        "{file}: {field} = {given} cannot be the recorded rig's (the recording has {recorded}): {allowed}"
+    )]
+    RigMismatch {
+        file: String,
+        field: String,
+        recorded: String,
+        given: String,
+        allowed: String,
+    },
     /// The model was asked for something it cannot give (for example a 2X
     /// resonance of a rotor whose forward mode never meets 2n).
     #[error("{0}")]

@@ -4,4 +4,5 @@
 //! that `crackdiag calibrate` writes and `crackdiag diagnose --rig` reads,
 //! with the calibrated parameters, their uncertainty and the runout.
 
+pub mod rig_file;
 pub mod runout;

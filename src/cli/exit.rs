@@ -68,6 +68,7 @@ impl Status {
             | Error::Parse { .. }
             | Error::Io { .. }
             | Error::OutputExists { .. }
+            | Error::RigMismatch { .. }
             | Error::Model(_) => Status::Failure,
         }
     }
