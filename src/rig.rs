@@ -9,6 +9,11 @@
 //! beyond the shaft end as printed (undamaged 2X resonance 60.69 Hz), while
 //! the paper's 70 Hz and 73 Hz contours only exist with the centre of mass
 //! 10.4 mm inboard of the shaft end, which `paper-inboard` does.
+//!
+//! Beyond the paper, the support may be flexible: a translational and a
+//! rotational spring where the shaft is clamped (docs/design.md). Both
+//! presets are rigid (`f64::INFINITY`), the paper's clamped support; the
+//! `[rig]` table names a spring only when it is finite.
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -46,6 +51,45 @@ pub struct Rig {
     pub damping_beta: f64,
     /// Gravitational acceleration g [m/s^2], fixed in the inertial frame.
     pub gravity: f64,
+    /// Translational stiffness k_s of the support [N/m], the same in both
+    /// bending planes; `f64::INFINITY` is the paper's rigid support.
+    #[serde(skip_serializing_if = "is_rigid")]
+    pub support_stiffness: f64,
+    /// Rotational (tilt) stiffness k_t of the support [N m/rad];
+    /// `f64::INFINITY` is rigid.
+    #[serde(skip_serializing_if = "is_rigid")]
+    pub support_tilt_stiffness: f64,
+}
+
+/// Range of a finite translational support stiffness [N/m]: from a soft
+/// mount (far below the paper shaft's own 4.7e5 N/m at its end) to one that
+/// no longer differs from rigid.
+pub const SUPPORT_STIFFNESS_RANGE: (f64, f64) = (1e3, 1e12);
+
+/// Range of a finite rotational support stiffness [N m/rad] (the paper
+/// shaft's own tilt stiffness EI/L is about 1.2e3 N m/rad).
+pub const SUPPORT_TILT_STIFFNESS_RANGE: (f64, f64) = (1.0, 1e9);
+
+/// A support spring that is infinitely stiff (rigid) is left out of
+/// serialised output: JSON has no infinity.
+fn is_rigid(k: &f64) -> bool {
+    *k == f64::INFINITY
+}
+
+/// Checks a support stiffness: `+inf` (rigid) or finite within `range`.
+fn check_support(field: &str, k: f64, range: (f64, f64), unit: &str) -> Result<()> {
+    if k == f64::INFINITY || (k.is_finite() && k >= range.0 && k <= range.1) {
+        Ok(())
+    } else {
+        Err(Error::range(
+            field,
+            k,
+            format!(
+                "must be between {:e} and {:e} {unit}, or absent for a rigid support",
+                range.0, range.1
+            ),
+        ))
+    }
 }
 
 impl Default for Rig {
@@ -70,6 +114,8 @@ impl Rig {
             com_offset: 10.4e-3,
             damping_beta: 0.01,
             gravity: 9.81,
+            support_stiffness: f64::INFINITY,
+            support_tilt_stiffness: f64::INFINITY,
         }
     }
 
@@ -110,6 +156,11 @@ impl Rig {
     /// Radius of the rotor face implied by a uniform disc, J_p = m r^2 / 2 [m].
     pub fn rotor_face_radius(&self) -> f64 {
         (2.0 * self.polar_inertia / self.rotor_mass).sqrt()
+    }
+
+    /// True when both support springs are rigid (the paper's clamp).
+    pub fn support_is_rigid(&self) -> bool {
+        self.support_stiffness == f64::INFINITY && self.support_tilt_stiffness == f64::INFINITY
     }
 
     /// Checks every parameter against the range the model is meant for.
@@ -180,6 +231,18 @@ impl Rig {
         )?;
         check_range("rig.damping_beta", self.damping_beta, 0.0, 1.0, "")?;
         check_range("rig.gravity_m_s2", self.gravity, 0.0, 100.0, "m/s^2")?;
+        check_support(
+            "rig.support_stiffness_n_per_m",
+            self.support_stiffness,
+            SUPPORT_STIFFNESS_RANGE,
+            "N/m",
+        )?;
+        check_support(
+            "rig.support_tilt_stiffness_n_m_per_rad",
+            self.support_tilt_stiffness,
+            SUPPORT_TILT_STIFFNESS_RANGE,
+            "N m/rad",
+        )?;
         Ok(())
     }
 
@@ -199,6 +262,11 @@ impl Rig {
             com_offset_mm: Some(round_edge(self.com_offset * 1e3)),
             damping_beta: Some(self.damping_beta),
             gravity_m_s2: Some(self.gravity),
+            // Written only when finite: the recording's metadata is built by
+            // iterating this table, and a rigid support has no number.
+            support_stiffness_n_per_m: Some(self.support_stiffness).filter(|k| k.is_finite()),
+            support_tilt_stiffness_n_m_per_rad: Some(self.support_tilt_stiffness)
+                .filter(|k| k.is_finite()),
         }
     }
 }
@@ -220,6 +288,12 @@ pub struct RigTable {
     pub com_offset_mm: Option<f64>,
     pub damping_beta: Option<f64>,
     pub gravity_m_s2: Option<f64>,
+    /// Absent: rigid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub support_stiffness_n_per_m: Option<f64>,
+    /// Absent: rigid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub support_tilt_stiffness_n_m_per_rad: Option<f64>,
 }
 
 impl RigTable {
@@ -249,6 +323,11 @@ impl RigTable {
         set(self.transverse_inertia_kg_m2, &mut rig.transverse_inertia);
         set(self.damping_beta, &mut rig.damping_beta);
         set(self.gravity_m_s2, &mut rig.gravity);
+        set(self.support_stiffness_n_per_m, &mut rig.support_stiffness);
+        set(
+            self.support_tilt_stiffness_n_m_per_rad,
+            &mut rig.support_tilt_stiffness,
+        );
         rig.validate()?;
         Ok(rig)
     }
@@ -324,6 +403,60 @@ mod tests {
         assert!(err.to_string().contains("shaft_lenght_mm"));
         let err = rig_from_toml("[rig]\npreset = \"lab\"\n", "t").unwrap_err();
         assert!(err.to_string().contains("paper-inboard"));
+    }
+
+    #[test]
+    fn support_springs_round_trip_and_a_rigid_one_is_not_written() {
+        let rigid = Rig::paper().table();
+        assert_eq!(rigid.support_stiffness_n_per_m, None);
+        assert_eq!(rigid.support_tilt_stiffness_n_m_per_rad, None);
+        let json = serde_json::to_value(&rigid).unwrap();
+        assert!(!json.to_string().contains("null"), "{json}");
+        assert!(!json.to_string().contains("support"), "{json}");
+        assert!(
+            !serde_json::to_string(&Rig::paper())
+                .unwrap()
+                .contains("support")
+        );
+
+        let rig = rig_from_toml(
+            "[rig]\nsupport_stiffness_n_per_m = 2.5e6\nsupport_tilt_stiffness_n_m_per_rad = 4.0e4\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(rig.support_stiffness, 2.5e6);
+        assert_eq!(rig.support_tilt_stiffness, 4.0e4);
+        assert!(!rig.support_is_rigid());
+        let t = rig.table();
+        assert_eq!(t.support_stiffness_n_per_m, Some(2.5e6));
+        assert_eq!(t.support_tilt_stiffness_n_m_per_rad, Some(4.0e4));
+        assert_eq!(t.to_rig().unwrap().table(), t);
+        // Only the tilt spring: the other stays rigid.
+        let tilt =
+            rig_from_toml("[rig]\nsupport_tilt_stiffness_n_m_per_rad = 4.0e4\n", "t").unwrap();
+        assert_eq!(tilt.support_stiffness, f64::INFINITY);
+    }
+
+    #[test]
+    fn a_bad_support_stiffness_is_refused_by_name() {
+        for (key, value, range) in [
+            ("support_stiffness_n_per_m", "0.0", "1e3"),
+            ("support_stiffness_n_per_m", "-5e6", "1e12"),
+            ("support_stiffness_n_per_m", "1e13", "1e12"),
+            ("support_stiffness_n_per_m", "nan", "1e3"),
+            ("support_tilt_stiffness_n_m_per_rad", "0.5", "1e0"),
+            ("support_tilt_stiffness_n_m_per_rad", "-inf", "1e9"),
+        ] {
+            let err = rig_from_toml(&format!("[rig]\n{key} = {value}\n"), "t").unwrap_err();
+            let msg = err.to_string();
+            assert!(
+                matches!(err, Error::OutOfRange { .. })
+                    && msg.contains(&format!("rig.{key}"))
+                    && msg.contains(range)
+                    && msg.contains("rigid"),
+                "{key} = {value}: {msg}"
+            );
+        }
     }
 
     #[test]

@@ -92,6 +92,8 @@ fn any_rig() -> impl Strategy<Value = Rig> {
                 com_offset: off * length,
                 damping_beta: beta,
                 gravity: g,
+                support_stiffness: f64::INFINITY,
+                support_tilt_stiffness: f64::INFINITY,
             }
         })
 }
