@@ -10,6 +10,7 @@
 pub mod harmonic;
 pub mod integrate;
 pub mod modal;
+pub mod rest;
 pub mod stepper;
 
 use nalgebra::Matrix4;
