@@ -15,12 +15,14 @@
 //! - [`record`]: the MCAP layout: protobuf schemas, writer, reader
 //! - [`simulate`]: run-ups from scenario to recording; [`dataset`]: sweeps into datasets with a manifest
 //! - [`analysis`]: tilts from probes, order tracking, the 2X Bode curve, resonance and detection
+//! - [`calibrate`]: the rig as built from recordings of the healthy machine (tap-test modes)
 //! - [`diagnose`]: crack depth and location from the 2X curve (the paper's method and a fit), and scoring
 //! - [`replay`]: recordings played back in real time to stdout, UDP or a Foxglove WebSocket server
 //! - [`plot`]: charts of all of the above
 //! - [`cli`]: range syntax and output helpers shared by the binaries
 
 pub mod analysis;
+pub mod calibrate;
 pub mod cli;
 pub mod crack;
 pub mod daq;
