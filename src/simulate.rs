@@ -33,6 +33,7 @@ use crate::daq::{
 };
 use crate::dynamics::Rotor;
 use crate::dynamics::integrate::{SpeedProfile, StateVector};
+use crate::dynamics::rest::RingDown;
 use crate::dynamics::stepper::{Stepper, steady_initial_state};
 use crate::error::{Error, Result};
 use crate::record::proto::{self, KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
@@ -99,7 +100,12 @@ pub fn noise_figures(s: &Scenario) -> Result<NoiseFigures> {
 
 /// The truth of a scenario from the model alone (for manifests and scoring).
 pub fn truth(s: &Scenario) -> Result<Truth> {
-    truth_of(s, &Rotor::new(&s.rig, &s.crack)?)
+    truth_of(s, &machine(s)?)
+}
+
+/// The rotor the simulation runs: the crack in the rig as built.
+pub fn machine(s: &Scenario) -> Result<Rotor> {
+    Rotor::new(&s.as_built.rig, &s.crack)
 }
 
 /// [`truth`] for a scenario whose rotor is already built.
@@ -111,7 +117,7 @@ fn truth_of(s: &Scenario, rotor: &Rotor) -> Result<Truth> {
         crack_model: c.model,
         depth_pct: c.depth_pct(),
         location_mm: c.location_mm(),
-        location_pct: 100.0 * c.location / s.rig.shaft_length,
+        location_pct: 100.0 * c.location / rotor.rig.shaft_length,
         c45: c.convention.name().to_string(),
         resonance_2x_hz: rotor.resonance_2x_hz(),
         peak_2x_rad: peak.map_or(f64::NAN, |p| p.magnitude_rad),
@@ -123,8 +129,12 @@ fn truth_of(s: &Scenario, rotor: &Rotor) -> Result<Truth> {
     })
 }
 
-/// First speed of the profile [Hz] at which the damped rotor is unstable.
+/// First speed of the profile [Hz] at which the damped rotor is unstable
+/// (never, for a rotor at rest).
 pub fn first_unstable_speed(rotor: &Rotor, s: &Scenario) -> Option<f64> {
+    if s.tap.is_some() {
+        return None;
+    }
     let profile = s.profile();
     let (lo, hi) = (profile.min_speed_hz(), profile.max_speed_hz());
     let mut speeds: Vec<f64> = (0..=200)
@@ -210,7 +220,7 @@ pub fn rig_metadata(s: &Scenario) -> Result<BTreeMap<String, String>> {
 /// The truth as metadata scalars (deleted by tests that check the analyzer
 /// does not look at it).
 pub fn truth_metadata(t: &Truth, s: &Scenario) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
+    let mut m = as_built_metadata(s);
     for (k, v) in [
         ("crack.model", t.crack_model.name().to_string()),
         ("crack.depth_pct", edge(t.depth_pct)),
@@ -231,11 +241,89 @@ pub fn truth_metadata(t: &Truth, s: &Scenario) -> BTreeMap<String, String> {
     m
 }
 
+/// The machine as built as metadata scalars: the rig (`as_built.rig.*`,
+/// the keys of `[rig]`), each probe as mounted and its runout. Truth only:
+/// the monitoring system believes the nominal values of [`rig_metadata`].
+fn as_built_metadata(s: &Scenario) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    if let Ok(serde_json::Value::Object(o)) = serde_json::to_value(s.as_built.rig.table()) {
+        for (k, v) in o {
+            let text = match (&v, v.as_f64()) {
+                (serde_json::Value::String(t), _) => t.clone(),
+                (_, Some(x)) => edge(x),
+                _ => v.to_string(),
+            };
+            m.insert(format!("as_built.rig.{k}"), text);
+        }
+    }
+    let p = &s.as_built.probes;
+    let list = |xs: [f64; 3], scale: f64| {
+        xs.iter()
+            .map(|x| edge(x * scale))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    m.insert(
+        "as_built.probes.sensitivity_v_per_mm".into(),
+        list(p.sensitivities, 1e-3),
+    );
+    m.insert(
+        "as_built.probes.angles_deg".into(),
+        list(p.angles.map(f64::to_degrees), 1.0),
+    );
+    m.insert("as_built.probes.gap_mm".into(), list(p.gaps, 1e3));
+    for (k, name) in crate::scenario::runout::PROBE_KEYS.iter().enumerate() {
+        if p.runout[k].is_empty() {
+            continue;
+        }
+        // order:um:phase_deg per term, comma-separated.
+        let terms: Vec<String> = p.runout[k]
+            .iter()
+            .map(|r| {
+                format!(
+                    "{}:{}:{}",
+                    r.order,
+                    edge(r.amplitude * 1e6),
+                    edge(r.phase.to_degrees())
+                )
+            })
+            .collect();
+        m.insert(format!("runout.{name}"), terms.join(","));
+    }
+    m
+}
+
+/// The machine as built for the truth document.
+fn as_built_json(s: &Scenario, rotor: &Rotor) -> serde_json::Value {
+    let p = &s.as_built.probes;
+    let rest = crate::dynamics::rest::modes_at_rest(rotor);
+    serde_json::json!({
+        "rig": s.as_built.rig.table(),
+        "probes": {
+            "sensitivity_v_per_mm": p.sensitivities.map(|x| round_edge(x * 1e-3)),
+            "angles_deg": p.angles.map(|a| round_edge(a.to_degrees())),
+            "gap_mm": p.gaps.map(|g| round_edge(g * 1e3)),
+        },
+        "runout": crate::scenario::runout::PROBE_KEYS.iter().zip(&p.runout).map(|(name, terms)| {
+            (name.to_string(), serde_json::json!(terms.iter().map(|r| serde_json::json!({
+                "order": r.order,
+                "um": round_edge(r.amplitude * 1e6),
+                "phase_deg": round_edge(r.phase.to_degrees()),
+            })).collect::<Vec<_>>()))
+        }).collect::<serde_json::Map<_, _>>(),
+        "modes_at_rest": rest.iter().map(|m| serde_json::json!({
+            "natural_frequency_hz": m.natural_frequency_hz,
+            "damped_frequency_hz": m.damped_frequency_hz,
+            "damping_ratio": m.damping_ratio,
+        })).collect::<Vec<_>>(),
+    })
+}
+
 /// Simulates `scenario` and writes the recording to `out` (under a
 /// temporary name until complete).
 pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSummary> {
     let s = scenario;
-    let rotor = Rotor::new(&s.rig, &s.crack)?;
+    let rotor = machine(s)?;
     let unstable_from = first_unstable_speed(&rotor, s);
     if let (Some(n), OnUnstable::Error) = (unstable_from, s.on_unstable) {
         let rate = rotor.stability(n).max_growth_rate;
@@ -248,8 +336,10 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
     let fs = s.daq.sample_rate;
     let total = (profile.duration_s() * fs).floor() as u64 + 1;
     let probes = probe_array(s)?;
+    // The volts come from the probes as mounted; the monitoring side reads
+    // them back with the nominal calibration (`probes`).
     let chain = ProbeChain::new(
-        probes.clone(),
+        s.as_built.probes.clone(),
         Adc::new(s.noise.adc_bits, s.noise.adc_range)?,
     );
     let nf = noise_figures(s)?;
@@ -271,11 +361,20 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
         peak_2x_speed_hz: truth.peak_2x_speed_hz,
     })?;
 
-    let mut stepper = Stepper::new(&rotor, s.imbalance, fs, &profile);
     let n0 = profile.speed_hz_at(0.0);
-    let mut y = match s.start_from {
-        StartFrom::Steady => steady_initial_state(&rotor, s.imbalance, n0, 0.0),
-        StartFrom::Rest => StateVector::zeros(),
+    // A tap test rings down at rest; everything else turns.
+    let mut ring = match &s.tap {
+        Some(tap) => Some(RingDown::new(&rotor, tap, fs)?),
+        None => None,
+    };
+    let mut stepper = match ring {
+        Some(_) => None,
+        None => Some(Stepper::new(&rotor, s.imbalance, fs, &profile)),
+    };
+    let mut y = match (s.start_from, &ring) {
+        (_, Some(_)) => StateVector::zeros(),
+        (StartFrom::Steady, None) => steady_initial_state(&rotor, s.imbalance, n0, 0.0),
+        (StartFrom::Rest, None) => StateVector::zeros(),
     };
     let mut blocks = BlockBuilder::new(s.daq.block_size, 0);
     let mut keyphasor = Keyphasor::new();
@@ -290,7 +389,10 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
         let t = k as f64 / fs;
         let kin = profile.at(t);
         let (sn, cs) = kin.angle.sin_cos();
-        let tilt = [cs * y[2] - sn * y[3], sn * y[2] + cs * y[3]];
+        let tilt = match ring.as_mut() {
+            Some(r) => r.next_tilt(),
+            None => [cs * y[2] - sn * y[3], sn * y[2] + cs * y[3]],
+        };
         let r2 = tilt[0] * tilt[0] + tilt[1] * tilt[1];
         if r2.is_nan() || r2 > 0.01 {
             // Only an unstable run recorded on purpose gets here (NaN too):
@@ -300,7 +402,7 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
             break;
         }
         // Instruments.
-        let sample = chain.acquire(tilt, 0.0, noise.sample());
+        let sample = chain.acquire(tilt, 0.0, kin.angle, noise.sample());
         let clipped = sample.clipped;
         if clipped.iter().any(|&c| c) {
             clipped_total += 1;
@@ -352,7 +454,9 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
                 stable: unstable_from.is_none_or(|n| speed_hz < n),
             })?;
         }
-        y = stepper.step_at(&profile, k, &y, cs, sn);
+        if let Some(stepper) = stepper.as_mut() {
+            y = stepper.step_at(&profile, k, &y, cs, sn);
+        }
         t_prev = t;
         theta_prev = kin.angle;
         samples += 1;
@@ -364,6 +468,7 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
     let duration_s = samples.saturating_sub(1) as f64 / fs;
     let truth_doc = serde_json::json!({
         "truth": truth,
+        "as_built": as_built_json(s, &rotor),
         "scenario": s.name,
         "software": format!("crackrig {}", env!("CARGO_PKG_VERSION")),
         "samples": samples,

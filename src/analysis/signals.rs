@@ -186,9 +186,12 @@ pub(crate) fn collect(rec: &Recording) -> Result<(Vec<ProbeBlock>, Vec<Keyphasor
             }
         }
     }
+    // A keyphasor channel without pulses is a record at rest (a tap test);
+    // a file without the channel is not a rig recording.
+    let keyphasor_channel = rec.channels().iter().any(|c| c.topic == TOPIC_KEYPHASOR);
     let missing: Vec<&str> = [
         (blocks.is_empty(), TOPIC_PROBES),
-        (pulses.is_empty(), TOPIC_KEYPHASOR),
+        (pulses.is_empty() && !keyphasor_channel, TOPIC_KEYPHASOR),
     ]
     .iter()
     .filter(|(empty, _)| *empty)

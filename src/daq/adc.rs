@@ -6,7 +6,7 @@
 
 use serde::Serialize;
 
-use super::probes::ProbeArray;
+use super::installed::Installation;
 use crate::error::{Error, Result, check_range};
 
 /// A uniform mid-tread quantiser over a voltage range.
@@ -90,19 +90,21 @@ pub struct SampleOut {
 
 /// The acquisition chain for one sample of the three probes.
 ///
-/// Per probe: gap from the tilt, saturation at the edge of the probe's
-/// linear range (flagged; a non-finite gap reads as the near edge), voltage
-/// `-S gap`, plus the driver noise `noise_v` [V] (electrical, after the probe
-/// and before the converter), then the ADC.
+/// Per probe: gap from the tilt and the runout at shaft angle `theta`,
+/// saturation at the edge of the probe's linear range (flagged; a non-finite
+/// gap reads as the near edge), voltage `-S gap` with the probe's own
+/// sensitivity, plus the driver noise `noise_v` [V] (electrical, after the
+/// probe and before the converter), then the ADC.
 #[inline]
 pub fn acquire(
-    probes: &ProbeArray,
+    probes: &Installation,
     adc: &Adc,
     tilt: [f64; 2],
     dz: f64,
+    theta: f64,
     noise_v: [f64; 3],
 ) -> SampleOut {
-    let gaps = probes.gaps(tilt, dz);
+    let gaps = probes.gaps(tilt, dz, theta);
     let (lo, hi) = probes.linear_range;
     let mut out = SampleOut {
         volts: [0.0; 3],
@@ -110,43 +112,44 @@ pub fn acquire(
     };
     for k in 0..3 {
         let g = gaps[k];
-        let (g, saturated) = if probes.in_linear_range(g) {
+        let (g, saturated) = if g >= lo && g <= hi {
             (g, false)
         } else if g > hi {
             (hi, true)
         } else {
             (lo, true)
         };
-        let (v, adc_clipped) = adc.convert(probes.voltage(g) + noise_v[k]);
+        let (v, adc_clipped) = adc.convert(probes.voltage(k, g) + noise_v[k]);
         out.volts[k] = v as f32;
         out.clipped[k] = saturated || adc_clipped;
     }
     out
 }
 
-/// The probes and the converter together, so the simulator holds one thing.
+/// The probes as installed and the converter together, so the simulator
+/// holds one thing.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ProbeChain {
-    pub probes: ProbeArray,
+    pub probes: Installation,
     pub adc: Adc,
 }
 
 impl ProbeChain {
-    pub fn new(probes: ProbeArray, adc: Adc) -> ProbeChain {
+    pub fn new(probes: Installation, adc: Adc) -> ProbeChain {
         ProbeChain { probes, adc }
     }
 
     /// See [`acquire`].
     #[inline]
-    pub fn acquire(&self, tilt: [f64; 2], dz: f64, noise_v: [f64; 3]) -> SampleOut {
-        acquire(&self.probes, &self.adc, tilt, dz, noise_v)
+    pub fn acquire(&self, tilt: [f64; 2], dz: f64, theta: f64, noise_v: [f64; 3]) -> SampleOut {
+        acquire(&self.probes, &self.adc, tilt, dz, theta, noise_v)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::daq::probes::{API670_GAP, DEFAULT_RADIUS};
+    use crate::daq::probes::{API670_GAP, DEFAULT_RADIUS, ProbeArray};
 
     #[test]
     fn lsb_and_codes() {
@@ -194,27 +197,30 @@ mod tests {
     #[test]
     fn chain_reads_static_gap_and_saturates_at_linear_range() {
         let probes = ProbeArray::api670(DEFAULT_RADIUS).unwrap();
-        let chain = ProbeChain::new(probes.clone(), Adc::new(0, (-24.0, 0.0)).unwrap());
-        let s = chain.acquire([0.0, 0.0], 0.0, [0.0; 3]);
+        let chain = ProbeChain::new(
+            Installation::nominal(&probes),
+            Adc::new(0, (-24.0, 0.0)).unwrap(),
+        );
+        let s = chain.acquire([0.0, 0.0], 0.0, 0.0, [0.0; 3]);
         let v = (-probes.sensitivity * API670_GAP) as f32;
         assert_eq!(s.volts, [v; 3]);
         assert_eq!(s.clipped, [false; 3]);
 
         // gamma_eta = 0.04 rad closes probe A by 0.04 * 30 mm = 1.2 mm, to
         // 0.07 mm, below the linear range; B and C open by half that.
-        let s = chain.acquire([0.0, 0.04], 0.0, [0.0; 3]);
+        let s = chain.acquire([0.0, 0.04], 0.0, 0.0, [0.0; 3]);
         assert_eq!(s.clipped, [true, false, false]);
         assert_eq!(s.volts[0], probes.voltage(0.25e-3) as f32);
         // Noise rides on the saturated output (it is electrical).
-        let s = chain.acquire([0.0, 0.04], 0.0, [0.01, 0.0, 0.0]);
+        let s = chain.acquire([0.0, 0.04], 0.0, 0.0, [0.01, 0.0, 0.0]);
         assert_eq!(s.volts[0], (probes.voltage(0.25e-3) + 0.01) as f32);
         assert!(s.clipped[0]);
         // Opening beyond 2.29 mm saturates high.
-        let s = chain.acquire([0.0, 0.0], -1.5e-3, [0.0; 3]);
+        let s = chain.acquire([0.0, 0.0], -1.5e-3, 0.0, [0.0; 3]);
         assert_eq!(s.clipped, [true; 3]);
         assert_eq!(s.volts, [probes.voltage(2.29e-3) as f32; 3]);
         // A non-finite tilt is flagged, not propagated as NaN.
-        let s = chain.acquire([f64::NAN, 0.0], 0.0, [0.0; 3]);
+        let s = chain.acquire([f64::NAN, 0.0], 0.0, 0.0, [0.0; 3]);
         assert!(s.clipped.iter().all(|c| *c) && s.volts.iter().all(|v| v.is_finite()));
     }
 
@@ -223,7 +229,14 @@ mod tests {
         let probes = ProbeArray::api670(DEFAULT_RADIUS).unwrap();
         // Range that ends at -11 V: the static gap (-10 V) is above it.
         let adc = Adc::new(16, (-20.0, -11.0)).unwrap();
-        let s = acquire(&probes, &adc, [0.0, 0.0], 0.0, [0.0; 3]);
+        let s = acquire(
+            &Installation::nominal(&probes),
+            &adc,
+            [0.0, 0.0],
+            0.0,
+            0.0,
+            [0.0; 3],
+        );
         assert_eq!(s.clipped, [true; 3]);
         assert_eq!(s.volts, [(-11.0 - adc.lsb()) as f32; 3]);
     }
@@ -233,7 +246,14 @@ mod tests {
         let probes = ProbeArray::api670(DEFAULT_RADIUS).unwrap();
         let adc = Adc::new(16, (-24.0, 0.0)).unwrap();
         let tilt = [1.3e-4, -0.7e-4];
-        let s = acquire(&probes, &adc, tilt, 0.0, [0.0; 3]);
+        let s = acquire(
+            &Installation::nominal(&probes),
+            &adc,
+            tilt,
+            0.0,
+            0.0,
+            [0.0; 3],
+        );
         let gaps = s.volts.map(|v| probes.gap_from_voltage(f64::from(v)));
         let back = probes.tilts_from_gaps(gaps, [true; 3]).unwrap();
         // Half an LSB of voltage on each gap, through the LS gain.

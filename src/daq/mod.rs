@@ -23,6 +23,7 @@
 
 pub mod adc;
 pub mod blocks;
+pub mod installed;
 pub mod keyphasor;
 pub mod noise;
 pub mod order;
@@ -30,6 +31,7 @@ pub mod probes;
 
 pub use adc::{Adc, ProbeChain, SampleOut, acquire};
 pub use blocks::{Block, BlockBuilder};
+pub use installed::{Installation, RunoutTerm};
 pub use keyphasor::Keyphasor;
 pub use noise::{NoiseFigures, NoiseLevel, NoiseSource, PROBE_NOISE_STREAMS, stream_rng};
 pub use order::{FITTED_ORDERS, RevolutionSummary, RevolutionTracker};

@@ -332,7 +332,7 @@ pub const MANIFEST_COLUMNS: [(&str, &str, &str); 16] = [
 ];
 
 /// A key of the `truth` metadata record: key, unit, meaning.
-pub const TRUTH_KEYS: [(&str, &str, &str); 10] = [
+pub const TRUTH_KEYS: [(&str, &str, &str); 15] = [
     ("crack.model", "", "as `truth_crack_model`"),
     ("crack.depth_pct", "%", "as `truth_depth_pct`"),
     ("crack.location_mm", "mm", "as `truth_location_mm`"),
@@ -354,6 +354,31 @@ pub const TRUTH_KEYS: [(&str, &str, &str); 10] = [
         "imbalance.phase_deg",
         "°",
         "imbalance angle in the rotor-fixed frame",
+    ),
+    (
+        "as_built.rig.<key>",
+        "",
+        "the rig as built (what was simulated), one entry per key of `[rig]` in that key's unit; the `crackrig` record's `rig.*` is the nominal rig",
+    ),
+    (
+        "as_built.probes.sensitivity_v_per_mm",
+        "V/mm",
+        "each probe's sensitivity as installed (a, b, c)",
+    ),
+    (
+        "as_built.probes.angles_deg",
+        "°",
+        "each probe's angle as installed",
+    ),
+    (
+        "as_built.probes.gap_mm",
+        "mm",
+        "each probe's static gap as installed",
+    ),
+    (
+        "runout.<probe>",
+        "µm, °",
+        "runout of `probe_a`, `probe_b` or `probe_c` (present when it has any): `order:um:phase_deg` per term, comma-separated",
     ),
 ];
 
@@ -982,9 +1007,22 @@ mod tests {
         let s =
             crate::scenario::Scenario::from_file(Path::new("fixtures/tiny-gfc.toml"), &[]).unwrap();
         let t = crate::simulate::truth(&s).unwrap();
-        let keys: Vec<String> = crate::simulate::truth_metadata(&t, &s)
+        // Families of keys are described once.
+        let mut keys: Vec<String> = crate::simulate::truth_metadata(&t, &s)
             .into_keys()
+            .map(|k| {
+                if k.starts_with("as_built.rig.") {
+                    "as_built.rig.<key>".to_string()
+                } else if k.starts_with("runout.") {
+                    "runout.<probe>".to_string()
+                } else {
+                    k
+                }
+            })
             .collect();
+        keys.push("runout.<probe>".into());
+        keys.sort_unstable();
+        keys.dedup();
         let mut described: Vec<&str> = TRUTH_KEYS.iter().map(|k| k.0).collect();
         described.sort_unstable();
         assert_eq!(keys, described);

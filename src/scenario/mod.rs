@@ -14,6 +14,7 @@
 //! dataset with a crack it does not contain. The bundled files in
 //! `scenarios/` document the schema by example.
 
+pub mod as_built;
 mod crack;
 mod daq;
 mod imbalance;
@@ -21,8 +22,10 @@ mod noise;
 mod probes;
 pub mod profile;
 mod run;
+pub mod runout;
 mod speed;
 pub mod sweep;
+pub mod tap;
 #[cfg(test)]
 mod test_support;
 mod units;
@@ -44,6 +47,7 @@ use run::RunTable;
 use speed::SpeedTable;
 use units::{DEG, MM, MV, UM, V_PER_MM, edge};
 
+pub use as_built::AsBuilt;
 pub use daq::{DaqSpec, MIN_SAMPLES_PER_REV};
 pub use noise::{NoiseLevel, NoiseSpec};
 pub use probes::ProbeSpec;
@@ -71,6 +75,12 @@ pub struct Scenario {
     pub noise: NoiseSpec,
     pub daq: DaqSpec,
     pub on_unstable: OnUnstable,
+    /// The machine the simulation runs (`[as_built]`, `[runout]`): the
+    /// nominal rig and probes unless the scenario says otherwise.
+    pub as_built: AsBuilt,
+    /// The strike of a tap test (`speed.profile = "tap"`).
+    pub tap: Option<crate::dynamics::rest::Tap>,
+    as_built_table: as_built::AsBuiltTable,
     /// The exact source text the scenario was read from, before overrides.
     pub text: String,
     /// The `--set` overrides applied, in order.
@@ -142,7 +152,10 @@ impl Scenario {
             }
         };
         let mut speed = SpeedTable {
-            start_from: Some(self.start_from.name().into()),
+            start_from: match self.speed {
+                SpeedPlan::Tap { .. } => None,
+                _ => Some(self.start_from.name().into()),
+            },
             ..SpeedTable::default()
         };
         speed.profile = self.speed.name().into();
@@ -174,7 +187,14 @@ impl Scenario {
                 speed.start_hz = Some(*speed_hz);
                 speed.duration_s = Some(*duration_s);
             }
+            SpeedPlan::Tap { .. } => {}
         }
+        let tap = match (&self.speed, &self.tap) {
+            (SpeedPlan::Tap { record_s }, Some(spec)) => {
+                Some(tap::TapTable::effective(spec, *record_s))
+            }
+            _ => None,
+        };
         let p = &self.probes;
         let mut noise = NoiseTable {
             adc_bits: Some(self.noise.adc_bits),
@@ -212,6 +232,9 @@ impl Scenario {
             run: RunTable {
                 on_unstable: Some(self.on_unstable.name().into()),
             },
+            as_built: self.as_built_table.to_toml(),
+            runout: runout::RunoutTable::effective(&self.as_built.probes.runout),
+            tap,
         };
         // Every field is a plain number, string or array, which TOML can
         // always represent.
@@ -325,6 +348,12 @@ struct ScenarioFile {
     daq: DaqTable,
     #[serde(default)]
     run: RunTable,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    as_built: Option<toml::Table>,
+    #[serde(default, skip_serializing_if = "runout::RunoutTable::is_empty")]
+    runout: runout::RunoutTable,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tap: Option<tap::TapTable>,
 }
 
 impl ScenarioFile {
@@ -333,8 +362,32 @@ impl ScenarioFile {
         let rig = self.rig.to_rig()?;
         let crack = self.crack.validate(source, &rig)?;
         let imbalance = self.imbalance.validate()?;
-        let (speed, start_from) = self.speed.validate(source)?;
+        let (speed, start_from, tap) = if self.speed.profile == "tap" {
+            let (plan, spec) =
+                self.tap
+                    .clone()
+                    .unwrap_or_default()
+                    .validate(source, &self.speed, &rig)?;
+            (plan, StartFrom::Steady, Some(spec))
+        } else {
+            if self.tap.is_some() {
+                return Err(not_applicable(
+                    source,
+                    "[tap]",
+                    &format!(
+                        "to speed.profile = {:?} (a tap test needs speed.profile = \"tap\")",
+                        self.speed.profile
+                    ),
+                ));
+            }
+            let (plan, start_from) = self.speed.validate(source)?;
+            (plan, start_from, None)
+        };
+        let as_built_table = as_built::AsBuiltTable::from_toml(self.as_built)?;
         let probes = self.probes.validate()?;
+        let runout = self.runout.validate()?;
+        let seed = self.seed.unwrap_or(0);
+        let as_built = as_built_table.validate(&self.rig, &probes, runout, seed)?;
         let noise = self.noise.validate(source, &probes)?;
         let daq = self.daq.validate(&Profile::new(&speed))?;
         let on_unstable = match self.run.on_unstable.as_deref().unwrap_or("error") {
@@ -344,7 +397,7 @@ impl ScenarioFile {
         };
         Ok(Scenario {
             name: self.name,
-            seed: self.seed.unwrap_or(0),
+            seed,
             rig,
             rig_table: self.rig,
             crack,
@@ -355,6 +408,9 @@ impl ScenarioFile {
             noise,
             daq,
             on_unstable,
+            as_built,
+            tap,
+            as_built_table,
             text: String::new(),
             overrides: Vec::new(),
         })

@@ -32,6 +32,9 @@ pub enum SpeedPlan {
     },
     /// One speed for the whole run.
     Constant { speed_hz: f64, duration_s: f64 },
+    /// The rotor at rest, struck at t = 0 and recorded for `record_s`
+    /// (a tap test; the strike is the scenario's `[tap]`).
+    Tap { record_s: f64 },
 }
 
 impl SpeedPlan {
@@ -41,6 +44,7 @@ impl SpeedPlan {
             SpeedPlan::Ramp { .. } => "ramp",
             SpeedPlan::Dwell { .. } => "dwell",
             SpeedPlan::Constant { .. } => "constant",
+            SpeedPlan::Tap { .. } => "tap",
         }
     }
 }
@@ -58,6 +62,8 @@ pub enum SegmentKind {
     Record,
     /// The whole of a constant plan.
     Constant,
+    /// The whole of a tap test: the rotor at rest.
+    Rest,
 }
 
 /// One linear piece of the speed profile.
@@ -144,11 +150,13 @@ impl Profile {
                 speed_hz,
                 duration_s,
             } => b.hold(SegmentKind::Constant, *speed_hz, *duration_s),
+            SpeedPlan::Tap { record_s } => b.hold(SegmentKind::Rest, 0.0, *record_s),
         }
         let first_hz = match plan {
             SpeedPlan::Ramp { start_hz, .. } => *start_hz,
             SpeedPlan::Dwell { levels_hz, .. } => levels_hz.first().copied().unwrap_or(0.0),
             SpeedPlan::Constant { speed_hz, .. } => *speed_hz,
+            SpeedPlan::Tap { .. } => 0.0,
         };
         b.finish(first_hz)
     }

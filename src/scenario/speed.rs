@@ -172,7 +172,7 @@ impl SpeedTable {
                 return Err(Error::unknown(
                     "speed.profile",
                     other,
-                    &["ramp", "dwell", "constant"],
+                    &["ramp", "dwell", "constant", "tap"],
                 ));
             }
         };
