@@ -10,6 +10,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use rayon::prelude::*;
 
 use crackrig::Error;
+use crackrig::calibrate::rig_file::CalibratedRig;
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::stdout::Printer;
 use crackrig::cli::{check_outputs, create_output_dir};
@@ -37,6 +38,25 @@ enum Command {
     Score(ScoreArgs),
     /// Vibration plots of one recording: Bode, polar, orbit, cascade and full spectrum
     Report(ReportArgs),
+    /// Calibrate the rig on recordings of the healthy machine (a tap test, a slow roll, a run-up)
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Args)]
+struct CalibrateArgs {
+    /// Recordings of the healthy machine: a tap test at rest (stiffness, damping, support), a slow
+    /// roll at a constant speed of at most 4 Hz (runout), run-ups (health check)
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// The calibrated rig file to write (for `crackdiag diagnose --rig`)
+    #[arg(short = 'o', long, value_name = "RIG.toml")]
+    output: PathBuf,
+    /// Print the calibration as JSON
+    #[arg(long)]
+    json: bool,
+    /// Replace the output file if it exists
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -86,6 +106,11 @@ struct DiagnoseArgs {
     file: PathBuf,
     #[command(flatten)]
     opts: DiagnoseOpts,
+    /// Model the machine with this calibrated rig (from `crackdiag calibrate`) instead of the
+    /// recording's nominal one: compensates its slow-roll runout and adds its uncertainty to the
+    /// estimate's
+    #[arg(long, value_name = "RIG.toml")]
+    rig: Option<PathBuf>,
     /// Print the diagnosis as JSON
     #[arg(long)]
     json: bool,
@@ -157,6 +182,7 @@ fn main() -> ExitCode {
         Command::Diagnose(a) => run_diagnose(a, &mut out),
         Command::Score(a) => run_score(a, &mut out),
         Command::Report(a) => run_report(a, &mut out),
+        Command::Calibrate(a) => run_calibrate(a, &mut out),
     };
     exit::finish(result, &mut out, "crackdiag: error: ")
 }
@@ -194,7 +220,14 @@ fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
         let planned = crackrig::diagnose::plots::diagnosis_plot_paths(dir, &a.format);
         check_outputs(&planned, a.force)?;
     }
-    let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
+    let rig = a
+        .rig
+        .as_ref()
+        .map(|p| CalibratedRig::read(p).map(|r| (r, p.display().to_string())))
+        .transpose()?;
+    let (d, analysis) =
+        diagnose::diagnose_with(&a.file, &opts, rig.as_ref().map(|(r, p)| (r, p.as_str())))
+            .map_err(incomplete_hint)?;
     if let Some(dir) = &a.plot_dir {
         create_output_dir("--plot-dir", dir)?;
         let written =
@@ -207,6 +240,23 @@ fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
         writeln!(out, "{}", serde_json::to_string_pretty(&d)?)?;
     } else {
         write!(out, "{}", crackrig::diagnose::text::summary(&d))?;
+    }
+    Ok(Status::Success)
+}
+
+fn run_calibrate(a: CalibrateArgs, out: &mut Printer) -> anyhow::Result<Status> {
+    check_outputs(&[&a.output], a.force)?;
+    let files: Vec<&Path> = a.files.iter().map(PathBuf::as_path).collect();
+    let outcome = crackrig::calibrate::session::calibrate(&files)?;
+    let text = outcome.rig.to_toml();
+    crackrig::cli::write_atomically(&a.output, |tmp| {
+        std::fs::write(tmp, &text).map_err(|e| Error::io(tmp, e))
+    })?;
+    eprintln!("wrote {}", a.output.display());
+    if a.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&outcome.summary())?)?;
+    } else {
+        write!(out, "{}", outcome.text())?;
     }
     Ok(Status::Success)
 }

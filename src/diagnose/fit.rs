@@ -55,6 +55,11 @@ pub struct FitResult {
     pub alternatives: Vec<Alternative>,
     pub ambiguous: bool,
     pub evaluations: usize,
+    /// The part of the standard deviations that comes from what the fit
+    /// holds fixed (a calibrated rig's uncertainty, its runout vectors);
+    /// 0 on the nominal rig, which states none.
+    pub calibration_depth_std_pp: f64,
+    pub calibration_location_std_mm: f64,
     /// The 95 % region as an ellipse outline (depth_pct, location_mm).
     #[serde(skip)]
     pub region: Vec<(f64, f64)>,
@@ -112,9 +117,40 @@ pub fn residuals(points: &[FitPoint], model: &[Harmonic]) -> (Vec<f64>, f64) {
     (r, e.arg().to_degrees())
 }
 
+/// One standard deviation of something the fit holds fixed but does not
+/// know exactly (a calibrated rig parameter, a runout vector), as the two
+/// versions of the problem it makes: the model's rig moved by plus and
+/// minus one sigma along one independent direction of the calibration's
+/// covariance, or the data moved by it.
+#[derive(Debug, Clone)]
+pub enum Perturbation {
+    Rig {
+        plus: Box<crate::rig::Rig>,
+        minus: Box<crate::rig::Rig>,
+    },
+    Data {
+        plus: Vec<FitPoint>,
+        minus: Vec<FitPoint>,
+    },
+}
+
 /// Fits `data` over `space`; `seed` is a cheaper version of the data (binned,
 /// steady model only) for the grid search.
 pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResult> {
+    fit_with(space, data, seed, &[])
+}
+
+/// [`fit`], with the uncertainty of what the fit holds fixed carried into
+/// the estimate's: for each one-sigma perturbation the estimate moves, to
+/// first order, by `G = -(J^T J)^-1 J^T dr` (dr the residuals' change at the
+/// estimate, by central difference), and the covariance gains `G G^T`.
+/// The stated region then covers a calibrated rig's own error.
+pub fn fit_with(
+    space: &CrackSpace,
+    data: &FitData,
+    seed: &FitData,
+    perturbations: &[Perturbation],
+) -> Option<FitResult> {
     if data.points.is_empty() {
         return None;
     }
@@ -201,6 +237,7 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
     let dof = r.len().saturating_sub(3).max(1);
     let chi2_reduced = chi2 / dof as f64;
     let inflate = chi2_reduced.max(1.0);
+    let mut nuisance = Matrix2::zeros();
     let cov = best
         .jacobian
         .as_deref()
@@ -208,7 +245,12 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
             let h_inv = normal_matrix(j).try_inverse()?;
             let numerical =
                 numerical_error(j, &h_inv, &r, data, &full, d, l).unwrap_or_else(Vector2::zeros);
-            Some(covariance(j, &h_inv, &r, inflate) + numerical * numerical.transpose() * 2.0)
+            nuisance = nuisance_covariance(j, &h_inv, space, data, d, l, perturbations);
+            Some(
+                covariance(j, &h_inv, &r, inflate)
+                    + numerical * numerical.transpose() * 2.0
+                    + nuisance,
+            )
         })
         .unwrap_or_else(|| Matrix2::from_diagonal_element(f64::INFINITY));
     let (sd, sl) = (cov[(0, 0)].max(0.0).sqrt(), cov[(1, 1)].max(0.0).sqrt());
@@ -242,6 +284,8 @@ pub fn fit(space: &CrackSpace, data: &FitData, seed: &FitData) -> Option<FitResu
         alternatives,
         ambiguous,
         evaluations: full.evaluations.load(Ordering::Relaxed),
+        calibration_depth_std_pp: nuisance[(0, 0)].max(0.0).sqrt(),
+        calibration_location_std_mm: nuisance[(1, 1)].max(0.0).sqrt(),
         region: ellipse(d, l, &cov, CHI2_2DOF_95),
     })
 }
@@ -440,6 +484,57 @@ fn numerical_error(
             g + Vector2::new(row[0], row[1]) * (a - b)
         });
     Some(h_inv * g)
+}
+
+/// The covariance the perturbations add to the estimate's (see [`fit_with`]).
+fn nuisance_covariance(
+    jacobian: &[[f64; 2]],
+    h_inv: &Matrix2<f64>,
+    space: &CrackSpace,
+    data: &FitData,
+    d: f64,
+    l: f64,
+    perturbations: &[Perturbation],
+) -> Matrix2<f64> {
+    let shifts: Vec<Option<Vector2<f64>>> = perturbations
+        .par_iter()
+        .map(|p| {
+            let at = |space: &CrackSpace, data: &FitData| {
+                Objective {
+                    space,
+                    data,
+                    evaluations: AtomicUsize::new(0),
+                }
+                .residuals(d, l)
+                .map(|x| x.0)
+            };
+            let (plus, minus) = match p {
+                Perturbation::Rig { plus, minus } => {
+                    let (sp, sm) = (space.with_rig(plus), space.with_rig(minus));
+                    (at(&sp, data)?, at(&sm, data)?)
+                }
+                Perturbation::Data { plus, minus } => {
+                    let with = |points: &Vec<FitPoint>| FitData {
+                        points: points.clone(),
+                        transient: data.transient.clone(),
+                    };
+                    (at(space, &with(plus))?, at(space, &with(minus))?)
+                }
+            };
+            let jt_dr = jacobian
+                .iter()
+                .zip(plus.iter().zip(&minus))
+                .fold(Vector2::zeros(), |acc, (row, (a, b))| {
+                    acc + Vector2::new(row[0], row[1]) * (0.5 * (a - b))
+                });
+            Some(-(h_inv * jt_dr))
+        })
+        .collect();
+    shifts.iter().fold(Matrix2::zeros(), |acc, g| match g {
+        Some(g) => acc + g * g.transpose(),
+        // A perturbation that leaves the model's range: no bound.
+        None => Matrix2::from_diagonal_element(f64::INFINITY),
+    })
 }
 
 /// A covariance at least as large as both `a` and `b` in every direction:

@@ -5,6 +5,7 @@
 //! in a recording is read only after the estimate is made, to report the
 //! error ([`truth`]); [`score`] does that over many files.
 
+pub mod calibrated;
 pub mod fit;
 pub mod model;
 pub mod paper;
@@ -21,6 +22,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::analysis::{self, Analysis, ReadOptions, SignalSummary};
+use crate::calibrate::rig_file::CalibratedRig;
 use crate::crack::{C45Convention, CrackModel};
 use crate::error::{Error, Result};
 use crate::record::Recording;
@@ -159,10 +161,52 @@ pub struct Diagnosis {
     pub warnings: Vec<Warning>,
     /// What the reader should know (an incomplete file analysed, no crack found...).
     pub notes: Vec<String>,
+    /// Which rig the model used.
+    pub rig: RigUsed,
 }
 
-/// Diagnoses the recording at `path`.
+/// The rig the diagnosis modelled the machine with.
+#[derive(Debug, Clone, Serialize)]
+pub struct RigUsed {
+    /// `nominal` (the recording's calibration metadata) or `calibrated`.
+    pub source: &'static str,
+    /// The calibrated rig file, when one was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// Whether slow-roll runout vectors were subtracted from 1X and 2X.
+    pub runout_compensated: bool,
+}
+
+impl RigUsed {
+    fn of(rig: Option<(&CalibratedRig, &str)>) -> RigUsed {
+        match rig {
+            None => RigUsed {
+                source: "nominal",
+                file: None,
+                runout_compensated: false,
+            },
+            Some((r, file)) => RigUsed {
+                source: "calibrated",
+                file: Some(file.to_string()),
+                runout_compensated: r.runout.is_some(),
+            },
+        }
+    }
+}
+
+/// Diagnoses the recording at `path` on its nominal rig.
 pub fn diagnose(path: &Path, opts: &Options) -> Result<(Diagnosis, Analysis)> {
+    diagnose_with(path, opts, None)
+}
+
+/// Diagnoses the recording at `path`; with `rig` (a calibrated rig and the
+/// name of its file) on that rig, runout compensated, with the
+/// calibration's uncertainty in the estimate's.
+pub fn diagnose_with(
+    path: &Path,
+    opts: &Options,
+    rig: Option<(&CalibratedRig, &str)>,
+) -> Result<(Diagnosis, Analysis)> {
     let rec = if opts.allow_incomplete {
         Recording::open_prefix(path)?
     } else {
@@ -172,9 +216,22 @@ pub fn diagnose(path: &Path, opts: &Options) -> Result<(Diagnosis, Analysis)> {
         allow_incomplete: opts.allow_incomplete,
         keep_tilts: opts.keep_tilts,
     };
-    let signals = analysis::Signals::from_recording(&rec, read)?;
+    let mut signals = analysis::Signals::from_recording(&rec, read)?;
+    let file = path.display().to_string();
+    if signals.pulses.len() < 2 {
+        return Err(Error::Parse {
+            context: file,
+            message: "the shaft does not turn in this recording (no keyphasor pulses): a record at rest, \
+                      such as a tap test, calibrates the rig (crackdiag calibrate); a diagnosis needs a run"
+                .into(),
+        });
+    }
+    if let Some((r, _)) = rig {
+        calibrated::apply(r, &mut signals, &file)?;
+    }
     let a = analysis::analyse_signals(signals, opts.false_alarm_rate)?;
-    let mut d = diagnose_analysis(&a, opts, &path.display().to_string())?;
+    let mut d = estimate(&a, opts, &file, rig)?;
+    d.warnings = warnings::warnings(&a, d.detected, d.fit.as_ref());
     // Truth only now, after the estimate.
     d.truth = truth::read(&rec)?;
     d.error = match (&d.truth, &d.estimate) {
@@ -190,14 +247,19 @@ pub fn diagnose(path: &Path, opts: &Options) -> Result<(Diagnosis, Analysis)> {
 /// The diagnosis of an analysed recording (no truth is looked at), with the
 /// warnings of what it found.
 pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
-    let mut d = estimate(a, opts, file)?;
+    let mut d = estimate(a, opts, file, None)?;
     d.warnings = warnings::warnings(a, d.detected, d.fit.as_ref());
     Ok(d)
 }
 
 /// [`diagnose_analysis`] before the warnings: detection, then the estimate
 /// by the chosen method where there is a crack to estimate.
-fn estimate(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
+fn estimate(
+    a: &Analysis,
+    opts: &Options,
+    file: &str,
+    rig: Option<(&CalibratedRig, &str)>,
+) -> Result<Diagnosis> {
     let cal = &a.signals.calibration;
     let space = CrackSpace::new(&cal.rig, opts.assume, opts.convention);
     let mut notes = Vec::new();
@@ -257,6 +319,7 @@ fn estimate(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
         error: None,
         warnings: Vec::new(),
         notes,
+        rig: RigUsed::of(rig),
     };
     if a.profile.kind == analysis::ProfileKind::Constant {
         d.notes
@@ -298,7 +361,15 @@ fn estimate(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
             d.paper = Some(p);
         }
         Method::Fit => {
-            if let Some(r) = fit::fit(&space, &data, &seed) {
+            let perturbations = match rig {
+                Some((r, _)) => {
+                    let (p, notes) = calibrated::perturbations(r, &cal.probes, &data.points)?;
+                    d.notes.extend(notes);
+                    p
+                }
+                None => Vec::new(),
+            };
+            if let Some(r) = fit::fit_with(&space, &data, &seed, &perturbations) {
                 d.candidates = std::iter::once(Candidate {
                     depth_pct: r.depth_pct,
                     location_mm: r.location_mm,

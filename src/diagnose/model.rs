@@ -55,6 +55,14 @@ impl CrackSpace {
         }
     }
 
+    /// The same hypotheses on another rig (a calibration's perturbed one).
+    pub fn with_rig(&self, rig: &Rig) -> CrackSpace {
+        CrackSpace {
+            rig: rig.clone(),
+            ..self.clone()
+        }
+    }
+
     /// (depth, location) moved inside the searched range.
     pub fn clamp(&self, depth_pct: f64, location_mm: f64) -> (f64, f64) {
         (

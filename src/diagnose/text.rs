@@ -10,6 +10,21 @@ use super::{Diagnosis, Method};
 pub fn summary(d: &Diagnosis) -> String {
     let mut o = String::new();
     let _ = writeln!(o, "file:        {}", d.file);
+    let _ = match &d.rig.file {
+        None => writeln!(
+            o,
+            "rig:         nominal (the recording's calibration metadata)"
+        ),
+        Some(f) => writeln!(
+            o,
+            "rig:         calibrated ({f}){}",
+            if d.rig.runout_compensated {
+                ", slow-roll runout compensated"
+            } else {
+                ", no runout compensation"
+            }
+        ),
+    };
     let p = &d.profile;
     let _ = writeln!(
         o,
@@ -107,7 +122,13 @@ pub fn summary(d: &Diagnosis) -> String {
     match &d.estimate {
         Some(e) => {
             let unc = match (e.depth_std_pp, e.location_std_mm) {
-                (Some(a), Some(b)) => format!(" (1 sigma: {a:.2e} pp, {b:.2e} mm)"),
+                (Some(a), Some(b)) => match &d.fit {
+                    Some(f) if d.rig.file.is_some() => format!(
+                        " (1 sigma: {a:.2e} pp, {b:.2e} mm, of which the calibration {:.2e} pp, {:.2e} mm)",
+                        f.calibration_depth_std_pp, f.calibration_location_std_mm
+                    ),
+                    _ => format!(" (1 sigma: {a:.2e} pp, {b:.2e} mm)"),
+                },
                 _ => String::new(),
             };
             let _ = writeln!(
