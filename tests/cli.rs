@@ -643,7 +643,8 @@ fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
     );
     let with = ok(&["info", fixture, "--truth"]);
     assert!(
-        with.contains("\n--- truth.json ---\n{\n  \"clipped_samples\": 0,"),
+        with.contains("\n--- truth.json ---\n{\n  \"as_built\": {")
+            && with.contains("\"clipped_samples\": 0,"),
         "{with}"
     );
     assert!(!with.contains("--- scenario.toml ---"));

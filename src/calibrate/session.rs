@@ -192,8 +192,10 @@ pub fn calibrate(files: &[&Path]) -> Result<Outcome> {
     rig.warnings = warnings;
     match &at_rest {
         Some(id) => {
-            rig.rig = id.rig.clone();
+            // The rig is what the file will hold (edge values rounded to
+            // 12 digits), so that a rig read back compares equal.
             rig.table = id.rig.table();
+            rig.rig = rig.table.to_rig()?;
             let keys: Vec<&str> = id.params.iter().map(|p| p.key).collect();
             let n = keys.len();
             let cov = nalgebra::DMatrix::from_fn(n, n, |i, j| id.covariance[i][j]);
