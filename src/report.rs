@@ -190,6 +190,19 @@ impl ModelReport {
             rig.com_offset_mm.unwrap_or(f64::NAN),
             rig.damping_beta.unwrap_or(f64::NAN),
         );
+        if rig.support_stiffness_n_per_m.is_some()
+            || rig.support_tilt_stiffness_n_m_per_rad.is_some()
+        {
+            let spring = |k: Option<f64>, unit: &str| {
+                k.map_or("rigid".to_string(), |k| format!("{k:e} {unit}"))
+            };
+            let _ = writeln!(
+                s,
+                "support   translational {}, tilt {}",
+                spring(rig.support_stiffness_n_per_m, "N/m"),
+                spring(rig.support_tilt_stiffness_n_m_per_rad, "N m/rad")
+            );
+        }
         match c.model {
             CrackModel::None => {
                 let _ = writeln!(s, "crack     none");

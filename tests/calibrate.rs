@@ -274,6 +274,25 @@ fn a_rig_that_cannot_be_the_recorded_machine_is_refused_by_name() {
         "{err}"
     );
     assert!(run.stdout_text().is_empty());
+    // Runout for two probes cannot be of a three-probe recording.
+    let two: String = m
+        .outcome
+        .rig
+        .to_toml()
+        .lines()
+        .filter(|l| !l.starts_with("probe_c"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let path = dir().join("two-probes.toml");
+    std::fs::write(&path, two).unwrap();
+    let run = crackdiag(&[
+        "diagnose",
+        m.run_up.to_str().unwrap(),
+        "--rig",
+        path.to_str().unwrap(),
+    ]);
+    let err = run.failed_with(FAILURE, "diagnose with runout for two probes");
+    assert!(err.contains("runout_compensation") && err.contains("probe_c"), "{err}");
     // A tap test is not something to diagnose; it says what it is for.
     let run = crackdiag(&["diagnose", m.tap.to_str().unwrap()]);
     let err = run.failed_with(FAILURE, "diagnose a tap test");

@@ -264,7 +264,7 @@ pub fn listed_hashes(card: &str) -> Option<Vec<FileHash>> {
 }
 
 /// A column of `manifest.csv`: name, unit, meaning.
-pub const MANIFEST_COLUMNS: [(&str, &str, &str); 16] = [
+pub const MANIFEST_COLUMNS: [(&str, &str, &str); 18] = [
     (
         "case_index",
         "",
@@ -313,6 +313,16 @@ pub const MANIFEST_COLUMNS: [(&str, &str, &str); 16] = [
         "truth_peak_2x_speed_hz",
         "Hz",
         "shaft speed at which that steady 2X amplitude peaks",
+    ),
+    (
+        "truth_youngs_modulus_gpa",
+        "GPa",
+        "Young's modulus of the rig as built (`[as_built]`, drawn from `[as_built.tolerance]`); the nominal one is `rig.youngs_modulus_gpa` of the `crackrig` record",
+    ),
+    (
+        "truth_damping_beta",
+        "",
+        "damping beta of the rig as built (Eq. 7)",
     ),
     (
         "noise_tilt_rad_rms",

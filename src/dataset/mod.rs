@@ -89,7 +89,7 @@ pub fn factor_column(key: &str) -> String {
 /// The truth and noise columns of the manifest, each the value the
 /// recording's metadata states: (column, metadata record, key). The same
 /// names in `crackdiag score`'s tables hold the same values.
-pub const STATED: [(&str, &str, &str); 10] = [
+pub const STATED: [(&str, &str, &str); 12] = [
     ("truth_crack_model", "truth", "crack.model"),
     ("truth_depth_pct", "truth", "crack.depth_pct"),
     ("truth_location_mm", "truth", "crack.location_mm"),
@@ -97,6 +97,12 @@ pub const STATED: [(&str, &str, &str); 10] = [
     ("truth_resonance_2x_hz", "truth", "resonance_2x_hz"),
     ("truth_peak_2x_rad", "truth", "peak_2x_rad"),
     ("truth_peak_2x_speed_hz", "truth", "peak_2x_speed_hz"),
+    (
+        "truth_youngs_modulus_gpa",
+        "truth",
+        "as_built.rig.youngs_modulus_gpa",
+    ),
+    ("truth_damping_beta", "truth", "as_built.rig.damping_beta"),
     ("noise_tilt_rad_rms", "crackrig", "noise.tilt_rad_rms"),
     ("noise_gap_um_rms", "crackrig", "noise.gap_um_rms"),
     ("noise_voltage_mv_rms", "crackrig", "noise.voltage_mv_rms"),
