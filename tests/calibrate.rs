@@ -339,3 +339,21 @@ fn calibrate_writes_a_rig_file_that_diagnose_reads_back() {
     assert_eq!(v["rig"]["source"], "calibrated");
     assert_eq!(v["rig"]["runout_compensated"], true);
 }
+
+#[test]
+fn calibration_does_not_look_at_the_truth() {
+    let m = machine();
+    // The slow roll without /truth/..., the truth record and the
+    // attachments (which hold the scenario and its [as_built]).
+    let bytes = std::fs::read(&m.slow_roll).unwrap();
+    let bare = dir().join("slow-roll-no-truth.mcap");
+    common::rewrite_recording(
+        &bytes,
+        &bare,
+        |msg| (!msg.channel.topic.starts_with("/truth")).then_some(msg.log_time),
+        |name| name == "crackrig",
+    );
+    let with = session::calibrate(&[&m.slow_roll]).unwrap();
+    let without = session::calibrate(&[&bare]).unwrap();
+    assert_eq!(with.rig.runout, without.rig.runout);
+}
