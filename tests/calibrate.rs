@@ -254,20 +254,25 @@ fn calibrating_on_a_cracked_machine_warns_that_it_is_not_healthy() {
     );
 }
 
+/// `crackdiag diagnose` of the cracked run-up on a rig file with `text`.
+fn diagnose_on(name: &str, text: &str) -> common::Run {
+    let path = dir().join(name);
+    std::fs::write(&path, text).unwrap();
+    crackdiag(&[
+        "diagnose",
+        machine().run_up.to_str().unwrap(),
+        "--rig",
+        path.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn a_rig_that_cannot_be_the_recorded_machine_is_refused_by_name() {
     let m = machine();
     let mut wrong: CalibratedRig = m.outcome.rig.clone();
     wrong.table.shaft_diameter_mm = Some(11.22);
     wrong.rig = wrong.table.to_rig().unwrap();
-    let path = dir().join("wrong-diameter.toml");
-    std::fs::write(&path, wrong.to_toml()).unwrap();
-    let run = crackdiag(&[
-        "diagnose",
-        m.run_up.to_str().unwrap(),
-        "--rig",
-        path.to_str().unwrap(),
-    ]);
+    let run = diagnose_on("wrong-diameter.toml", &wrong.to_toml());
     let err = run.failed_with(FAILURE, "diagnose with a rig of another diameter");
     assert!(
         err.contains("shaft_diameter_mm") && err.contains("11.22"),
@@ -283,16 +288,12 @@ fn a_rig_that_cannot_be_the_recorded_machine_is_refused_by_name() {
         .filter(|l| !l.starts_with("probe_c"))
         .map(|l| format!("{l}\n"))
         .collect();
-    let path = dir().join("two-probes.toml");
-    std::fs::write(&path, two).unwrap();
-    let run = crackdiag(&[
-        "diagnose",
-        m.run_up.to_str().unwrap(),
-        "--rig",
-        path.to_str().unwrap(),
-    ]);
+    let run = diagnose_on("two-probes.toml", &two);
     let err = run.failed_with(FAILURE, "diagnose with runout for two probes");
-    assert!(err.contains("runout_compensation") && err.contains("probe_c"), "{err}");
+    assert!(
+        err.contains("runout_compensation") && err.contains("probe_c"),
+        "{err}"
+    );
     // A tap test is not something to diagnose; it says what it is for.
     let run = crackdiag(&["diagnose", m.tap.to_str().unwrap()]);
     let err = run.failed_with(FAILURE, "diagnose a tap test");

@@ -605,23 +605,35 @@ pub(crate) mod tests {
         assert!(v.dynamic_fraction() < 2e-3, "{}", v.dynamic_fraction());
     }
 
-    #[test]
-    fn a_ramp_is_refused_naming_the_file_and_the_speeds() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("ramp.mcap");
-        let s = scenario(3.0, 8.0, 0.1, 16);
-        let angle = |t: f64| TAU * (3.0 * t + 0.5 * 0.2 * t * t);
+    /// The error of a slow roll written as `name`: a scenario at
+    /// `speed_hz` for `duration_s` whose shaft turns by `angle(t)`.
+    fn refusal(
+        dir: &Path,
+        name: &str,
+        speed_hz: f64,
+        duration_s: f64,
+        angle: &dyn Fn(f64) -> f64,
+    ) -> Error {
+        let path = dir.join(name);
+        let s = scenario(speed_hz, duration_s, 0.1, 16);
         write_synthetic(
             &path,
             &Synthetic {
                 scenario: &s,
-                angle: &angle,
+                angle,
                 tilt: vec![],
                 runout: runout_in(),
             },
         );
         let (rec, cal) = read(&path);
-        let e = slow_roll(&rec, &cal).unwrap_err();
+        slow_roll(&rec, &cal).unwrap_err()
+    }
+
+    #[test]
+    fn a_ramp_is_refused_naming_the_file_and_the_speeds() {
+        let dir = tempfile::tempdir().unwrap();
+        let ramp = |t: f64| TAU * (3.0 * t + 0.5 * 0.2 * t * t);
+        let e = refusal(dir.path(), "ramp.mcap", 3.0, 8.0, &ramp);
         let msg = e.to_string();
         assert!(matches!(e, Error::OutOfRange { .. }), "{e:?}");
         assert!(
@@ -637,40 +649,14 @@ pub(crate) mod tests {
     #[test]
     fn a_speed_near_the_natural_frequency_is_refused() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("fast.mcap");
-        let s = scenario(30.0, 1.0, 0.1, 16);
-        let angle = |t: f64| TAU * 30.0 * t;
-        write_synthetic(
-            &path,
-            &Synthetic {
-                scenario: &s,
-                angle: &angle,
-                tilt: vec![],
-                runout: runout_in(),
-            },
-        );
-        let (rec, cal) = read(&path);
-        let msg = slow_roll(&rec, &cal).unwrap_err().to_string();
+        let msg = refusal(dir.path(), "fast.mcap", 30.0, 1.0, &|t| TAU * 30.0 * t).to_string();
         assert!(
             msg.contains("fast.mcap") && msg.contains("30.0000 Hz"),
             "{msg}"
         );
         assert!(msg.contains("first natural frequency"), "{msg}");
         // And too short a record says so.
-        let path = dir.path().join("short.mcap");
-        let s = scenario(3.0, 1.5, 0.1, 16);
-        let angle = |t: f64| TAU * 3.0 * t;
-        write_synthetic(
-            &path,
-            &Synthetic {
-                scenario: &s,
-                angle: &angle,
-                tilt: vec![],
-                runout: runout_in(),
-            },
-        );
-        let (rec, cal) = read(&path);
-        let msg = slow_roll(&rec, &cal).unwrap_err().to_string();
+        let msg = refusal(dir.path(), "short.mcap", 3.0, 1.5, &|t| TAU * 3.0 * t).to_string();
         assert!(
             msg.contains("short.mcap") && msg.contains("at least 5"),
             "{msg}"

@@ -387,18 +387,7 @@ impl AsBuiltTable {
 mod tests {
     use super::super::Scenario;
 
-    const BASE: &str = r#"
-name = "t"
-seed = 7
-[crack]
-model = "none"
-[speed]
-profile = "constant"
-start_hz = 10.0
-duration_s = 1.0
-[noise]
-tilt_rad_rms = 0.0
-"#;
+    use super::super::test_support::GFC as BASE;
 
     fn scenario(extra: &str) -> crate::Result<Scenario> {
         Scenario::from_toml(&format!("{BASE}{extra}"), "t", &[])
