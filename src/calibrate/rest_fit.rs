@@ -214,17 +214,29 @@ pub fn identify_at_rest(modes: &[FittedMode], nominal: &Rig) -> Result<RestIdent
             (x, cov, vec![0, 1, 2])
         } else {
             let bound = 1.0 / ((c.max(0.0) + 2.0 * s) * scales.compliance);
-            not_identified.push(NotIdentified {
-                key: KEY_TILT,
-                why: format!(
+            // Below zero by more than 2 sigma is no support at all: the two
+            // modes do not fit the nominal rotor with any spring.
+            let why = if c < -2.0 * s {
+                format!(
+                    "stiffer than rigid: the tilt compliance is {:.3e} +- {:.3e} rad/(N m), \
+                     {:.0} sigma below zero, which no support can be: the two modes at rest \
+                     disagree with the nominal rotor's masses, inertias or dimensions, and the \
+                     modulus fitted to both takes that error; the support is kept rigid",
+                    c * scales.compliance,
+                    s * scales.compliance,
+                    -c / s
+                )
+            } else {
+                format!(
                     "not significantly flexible: the tilt compliance is {:.3e} +- {:.3e} rad/(N m), \
                      within 2 sigma of rigid; the support is kept rigid (k_t > {:.3e} N m/rad, \
                      97.7 % one-sided)",
                     c * scales.compliance,
                     s * scales.compliance,
                     bound
-                ),
-            });
+                )
+            };
+            not_identified.push(NotIdentified { key: KEY_TILT, why });
             not_identified.push(NotIdentified {
                 key: KEY_TRANSLATION,
                 why: format!(
@@ -484,6 +496,30 @@ mod tests {
         assert_calibrated(&zb, "beta");
         // A 2-sigma one-sided test calls 2.3 % of rigid supports flexible.
         assert!(rigid >= 36, "rigid in {rigid} of 40");
+    }
+
+    /// A disk with 2 % more tilt inertia than drawn shifts the two modes at
+    /// rest in a way no support spring does: the fitted compliance falls
+    /// far below zero, and the note says so instead of calling it rigid.
+    #[test]
+    fn modes_stiffer_than_a_rigid_support_are_not_called_within_2_sigma_of_rigid() {
+        let nominal = Rig::paper();
+        let as_built = Rig {
+            transverse_inertia: 1.02 * nominal.transverse_inertia,
+            ..nominal.clone()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let id = identify_at_rest(&observed(&as_built, &mut rng), &nominal).unwrap();
+        let n = id
+            .not_identified
+            .iter()
+            .find(|n| n.key == KEY_TILT)
+            .unwrap();
+        assert!(
+            n.why.starts_with("stiffer than rigid") && !n.why.contains("within 2 sigma"),
+            "{n:?}"
+        );
+        assert_eq!(id.rig.support_tilt_stiffness, f64::INFINITY);
     }
 
     #[test]
