@@ -297,6 +297,20 @@ pub struct RigTable {
 }
 
 impl RigTable {
+    /// The number at `key` (a `[rig]` key, edge units), if the table has one.
+    pub fn value(&self, key: &str) -> Option<f64> {
+        serde_json::to_value(self).ok()?.get(key)?.as_f64()
+    }
+
+    /// The table with `key` (a numeric `[rig]` key, edge units) set to `value`.
+    pub fn with_value(&self, key: &str, value: f64) -> Result<RigTable> {
+        let mut v = serde_json::to_value(self).map_err(|e| Error::Model(e.to_string()))?;
+        if let serde_json::Value::Object(o) = &mut v {
+            o.insert(key.to_string(), serde_json::json!(value));
+        }
+        serde_json::from_value(v).map_err(|e| Error::Model(format!("rig key {key}: {e}")))
+    }
+
     /// Builds and validates the rig this table describes.
     pub fn to_rig(&self) -> Result<Rig> {
         let mut rig = Rig::preset(self.preset.as_deref().unwrap_or("paper"))?;

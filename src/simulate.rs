@@ -157,10 +157,28 @@ fn edge(x: f64) -> String {
     round_edge(x).to_string()
 }
 
+/// Every key of `rig`'s `[rig]` table as a metadata entry under `prefix`,
+/// numbers in edge units rounded as the user wrote them.
+fn rig_entries(rig: &crate::rig::Rig, prefix: &str) -> Result<BTreeMap<String, String>> {
+    let table = serde_json::to_value(rig.table()).map_err(|e| Error::Model(e.to_string()))?;
+    let mut m = BTreeMap::new();
+    if let serde_json::Value::Object(o) = table {
+        for (k, v) in o {
+            let text = match (&v, v.as_f64()) {
+                (serde_json::Value::String(t), _) => t.clone(),
+                (_, Some(x)) => edge(x),
+                _ => v.to_string(),
+            };
+            m.insert(format!("{prefix}{k}"), text);
+        }
+    }
+    Ok(m)
+}
+
 /// The calibration and rig scalars a monitoring system knows: everything
 /// the analyzer may read. The crack is not here (see [`truth_metadata`]).
 pub fn rig_metadata(s: &Scenario) -> Result<BTreeMap<String, String>> {
-    let mut m = BTreeMap::new();
+    let mut m = rig_entries(&s.rig, "rig.")?;
     let mut put = |k: &str, v: String| {
         m.insert(k.to_string(), v);
     };
@@ -170,17 +188,6 @@ pub fn rig_metadata(s: &Scenario) -> Result<BTreeMap<String, String>> {
     );
     put("scenario.name", s.name.clone());
     put("seed", s.seed.to_string());
-    let rig = serde_json::to_value(s.rig.table()).map_err(|e| Error::Model(e.to_string()))?;
-    if let serde_json::Value::Object(o) = rig {
-        for (k, v) in o {
-            let text = match (&v, v.as_f64()) {
-                (serde_json::Value::String(t), _) => t.clone(),
-                (_, Some(x)) => edge(x),
-                _ => v.to_string(),
-            };
-            put(&format!("rig.{k}"), text);
-        }
-    }
     let p = &s.probes;
     put("probes.radius_mm", edge(p.radius * 1e3));
     put(
@@ -245,17 +252,8 @@ pub fn truth_metadata(t: &Truth, s: &Scenario) -> BTreeMap<String, String> {
 /// the keys of `[rig]`), each probe as mounted and its runout. Truth only:
 /// the monitoring system believes the nominal values of [`rig_metadata`].
 fn as_built_metadata(s: &Scenario) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
-    if let Ok(serde_json::Value::Object(o)) = serde_json::to_value(s.as_built.rig.table()) {
-        for (k, v) in o {
-            let text = match (&v, v.as_f64()) {
-                (serde_json::Value::String(t), _) => t.clone(),
-                (_, Some(x)) => edge(x),
-                _ => v.to_string(),
-            };
-            m.insert(format!("as_built.rig.{k}"), text);
-        }
-    }
+    // A rig's table always serializes (plain numbers and a string).
+    let mut m = rig_entries(&s.as_built.rig, "as_built.rig.").unwrap_or_default();
     let p = &s.as_built.probes;
     let list = |xs: [f64; 3], scale: f64| {
         xs.iter()

@@ -67,7 +67,15 @@ pub fn calibrate(files: &[&Path]) -> Result<Outcome> {
     for path in files {
         let file = path.display().to_string();
         let rec = Recording::open(path)?;
-        let cal = Calibration::from_recording(&rec)?;
+        let signals = Signals::from_recording(
+            &rec,
+            ReadOptions {
+                allow_incomplete: false,
+                keep_tilts: true,
+            },
+        )?;
+        // The calibration record as the signals were read with it.
+        let cal = signals.calibration.clone();
         match &nominal {
             None => nominal = Some((cal.clone(), file.clone())),
             Some((first, first_file)) => {
@@ -82,13 +90,6 @@ pub fn calibrate(files: &[&Path]) -> Result<Outcome> {
                 }
             }
         }
-        let signals = Signals::from_recording(
-            &rec,
-            ReadOptions {
-                allow_incomplete: false,
-                keep_tilts: true,
-            },
-        )?;
         if signals.pulses.len() < 2 {
             if ring.is_some() {
                 sources.push(Source {
@@ -286,9 +287,6 @@ pub struct Summary {
 impl Outcome {
     /// The calibration in edge units.
     pub fn summary(&self) -> Summary {
-        let value = |t: &crate::rig::RigTable, key: &str| -> Option<f64> {
-            serde_json::to_value(t).ok()?.get(key)?.as_f64()
-        };
         let calibrated = self
             .rig
             .uncertainty
@@ -296,8 +294,8 @@ impl Outcome {
             .iter()
             .map(|(k, s)| Value {
                 key: k.clone(),
-                nominal: value(&self.nominal, k),
-                value: value(&self.rig.table, k),
+                nominal: self.nominal.value(k),
+                value: self.rig.table.value(k),
                 std: *s,
             })
             .collect();

@@ -16,7 +16,7 @@ use crate::calibrate::rig_file::CalibratedRig;
 use crate::calibrate::runout::{RunoutTerm, RunoutVectors};
 use crate::daq::ProbeArray;
 use crate::error::{Error, Result};
-use crate::rig::{Rig, RigTable};
+use crate::rig::Rig;
 
 /// Puts the calibrated rig in place of the recording's nominal one and
 /// compensates the runout, after checking that the calibration can be of
@@ -28,19 +28,6 @@ pub fn apply(rig: &CalibratedRig, signals: &mut Signals, file: &str) -> Result<(
         r.compensate(&signals.calibration.probes, &mut signals.revolutions);
     }
     Ok(())
-}
-
-/// `table` with `key` (a `[rig]` key, edge units) set to `value`.
-fn with_key(table: &RigTable, key: &str, value: f64) -> Result<RigTable> {
-    let mut v = serde_json::to_value(table).map_err(|e| Error::Model(e.to_string()))?;
-    if let serde_json::Value::Object(o) = &mut v {
-        o.insert(key.to_string(), serde_json::json!(value));
-    }
-    serde_json::from_value(v).map_err(|e| Error::Model(format!("rig key {key}: {e}")))
-}
-
-fn value_of(table: &RigTable, key: &str) -> Option<f64> {
-    serde_json::to_value(table).ok()?.get(key)?.as_f64()
 }
 
 /// The calibration's uncertainty as one-sigma perturbations of the fit:
@@ -67,10 +54,10 @@ pub fn perturbations(
             let moved = |sign: f64| -> Result<Rig> {
                 let mut t = rig.table.clone();
                 for (i, key) in keys.iter().enumerate() {
-                    let base = value_of(&rig.table, key).ok_or_else(|| {
+                    let base = rig.table.value(key).ok_or_else(|| {
                         Error::Model(format!("calibrated key {key} has no value in [rig]"))
                     })?;
-                    t = with_key(&t, key, base + sign * step[i])?;
+                    t = t.with_value(key, base + sign * step[i])?;
                 }
                 t.to_rig()
             };

@@ -230,8 +230,7 @@ pub fn diagnose_with(
         calibrated::apply(r, &mut signals, &file)?;
     }
     let a = analysis::analyse_signals(signals, opts.false_alarm_rate)?;
-    let mut d = estimate(&a, opts, &file, rig)?;
-    d.warnings = warnings::warnings(&a, d.detected, d.fit.as_ref());
+    let mut d = diagnose_analysis_with(&a, opts, &file, rig)?;
     // Truth only now, after the estimate.
     d.truth = truth::read(&rec)?;
     d.error = match (&d.truth, &d.estimate) {
@@ -247,7 +246,18 @@ pub fn diagnose_with(
 /// The diagnosis of an analysed recording (no truth is looked at), with the
 /// warnings of what it found.
 pub fn diagnose_analysis(a: &Analysis, opts: &Options, file: &str) -> Result<Diagnosis> {
-    let mut d = estimate(a, opts, file, None)?;
+    diagnose_analysis_with(a, opts, file, None)
+}
+
+/// [`diagnose_analysis`] on a calibrated rig (when given), whose
+/// uncertainty the fit carries.
+fn diagnose_analysis_with(
+    a: &Analysis,
+    opts: &Options,
+    file: &str,
+    rig: Option<(&CalibratedRig, &str)>,
+) -> Result<Diagnosis> {
+    let mut d = estimate(a, opts, file, rig)?;
     d.warnings = warnings::warnings(a, d.detected, d.fit.as_ref());
     Ok(d)
 }
