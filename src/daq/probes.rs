@@ -17,6 +17,7 @@
 
 use serde::Serialize;
 
+use super::installed::Installation;
 use crate::error::{Error, Result, check_positive, check_range};
 
 /// API 670 probe sensitivity: 7.87 V/mm [V/m].
@@ -41,8 +42,6 @@ pub const EQUAL_SPACING: [f64; 3] = [
 struct LsPlan {
     radius: f64,
     angles: [f64; 3],
-    /// (sin, cos) of each probe angle.
-    sin_cos: [(f64, f64); 3],
     /// Tilt rows of `(H^T H)^-1 H^T` for the unknowns (mean gap, gamma_xi, gamma_eta).
     full: [[f64; 3]; 2],
     /// Diagonal of `(H^T H)^-1` for the two tilts [1/m^2].
@@ -123,7 +122,6 @@ impl LsPlan {
         Some(LsPlan {
             radius,
             angles,
-            sin_cos: angles.map(f64::sin_cos),
             full,
             tilt_variance: [cov[1][1], cov[2][2]],
             pair,
@@ -223,16 +221,11 @@ impl ProbeArray {
 
     /// Gap at each probe [m] for inertial tilts `tilt = (gamma_xi, gamma_eta)`
     /// [rad] and an axial offset `dz` of the rotor face [m], positive towards
-    /// the probes (usually 0). See the module doc for the sign convention.
-    #[inline]
+    /// the probes (usually 0). See the module doc for the sign convention,
+    /// which [`Installation::gaps`] implements for the probes as mounted:
+    /// these are the gaps of probes mounted exactly as this array says.
     pub fn gaps(&self, tilt: [f64; 2], dz: f64) -> [f64; 3] {
-        let mean = self.gap - dz;
-        let sin_cos = if self.plan.angles == self.angles {
-            self.plan.sin_cos
-        } else {
-            self.angles.map(f64::sin_cos)
-        };
-        sin_cos.map(|(s, c)| mean + self.radius * (tilt[0] * s - tilt[1] * c))
+        Installation::nominal(self).gaps(tilt, dz, 0.0)
     }
 
     /// Probe output [V] for a gap [m]: `-sensitivity * gap`, no saturation
