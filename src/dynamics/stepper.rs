@@ -21,7 +21,7 @@
 //! exact. The angular-acceleration (Euler) terms of [`super::integrate`] are
 //! included.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 
 use super::Rotor;
 use super::integrate::{Imbalance, Kinematics, SpeedProfile, StateVector};
@@ -141,17 +141,40 @@ impl Stepper {
             let t_next = (self.knot_a + self.knot) as f64 * self.h;
             self.phi_b = self.transition(profile.at(t_next));
         }
-        let mut x = SVector::<f64, 11>::zeros();
-        x.fixed_rows_mut::<8>(0).copy_from(y);
+        let mut x = [0.0; 11];
+        x[..8].copy_from_slice(y.as_slice());
         x[8] = c;
         x[9] = s;
         x[10] = 1.0;
         // Blend at the step's midpoint: the knots hold Phi at the knot times.
         let w = ((k - self.knot_a) as f64 + 0.5) / self.knot as f64;
-        let ya = self.phi_a * x;
-        let yb = self.phi_b * x;
-        ya + (yb - ya) * w
+        let (ya, yb) = products(&self.phi_a, &self.phi_b, &x);
+        StateVector::from_fn(|i, _| ya[i] + (yb[i] - ya[i]) * w)
     }
+}
+
+/// `(phi_a x, phi_b x)`, column by column in the order nalgebra's product
+/// takes (the first column times its entry, then each next one added), so
+/// that the sums round exactly as `phi * x` does and recordings keep their
+/// bytes; written out because the generic product neither unrolls nor
+/// vectorises for these fixed shapes, and this is the run-up's inner loop.
+#[inline]
+fn products(pa: &Transition, pb: &Transition, x: &[f64; 11]) -> ([f64; 8], [f64; 8]) {
+    let (a, b) = (pa.as_slice(), pb.as_slice());
+    let mut ya = [0.0; 8];
+    let mut yb = [0.0; 8];
+    for i in 0..8 {
+        ya[i] = a[i] * x[0];
+        yb[i] = b[i] * x[0];
+    }
+    for j in 1..11 {
+        let (ca, cb) = (&a[8 * j..8 * j + 8], &b[8 * j..8 * j + 8]);
+        for i in 0..8 {
+            ya[i] += ca[i] * x[j];
+            yb[i] += cb[i] * x[j];
+        }
+    }
+    (ya, yb)
 }
 
 /// The steady state (q, q') at angle `angle` and speed `speed_hz`:

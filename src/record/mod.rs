@@ -31,6 +31,7 @@ pub mod doctor;
 pub mod info;
 pub mod intact;
 pub mod reader;
+mod sink;
 pub mod writer;
 
 pub use doctor::{Check, DoctorReport, Problem, doctor};

@@ -7,6 +7,9 @@
 //! temporary file, so a reader never sees a half-written file under the final
 //! name. The output is a function of the calls alone: zstd at a fixed level,
 //! fixed chunk size, single-threaded compression, run-time timestamps.
+//! Messages are checked and encoded here, on the caller's thread; the mcap
+//! writer and its compression run on a thread of their own
+//! ([`super::sink`]), which writes exactly what this thread decided.
 //!
 //! Messages are written in log-time order: a message logged before the one
 //! written ahead of it is refused, so that readers that play a file in file
@@ -22,8 +25,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::CHANNELS;
 use super::proto::{self, KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
-use super::{CHANNELS, FILE_DESCRIPTOR_SET, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use super::sink::Sink;
 use crate::error::{Error, Result};
 
 /// zstd level of every chunk.
@@ -37,8 +41,6 @@ const MESSAGE_RECORD_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8;
 /// Library string written to the MCAP header.
 pub const LIBRARY: &str = concat!("crackrig/", env!("CARGO_PKG_VERSION"));
 
-type McapWriter = mcap::Writer<BufWriter<File>>;
-
 /// Channel indices into [`CHANNELS`].
 const PROBES: usize = 0;
 const KEYPHASOR: usize = 1;
@@ -48,23 +50,21 @@ const TRUTH_CRACK: usize = 4;
 
 /// Writes one recording. See the module documentation.
 pub struct RecordWriter {
-    /// None once finished (or after a failed finish).
-    mcap: Option<McapWriter>,
+    /// The writing thread; None once finished (or after a failed finish).
+    sink: Option<Sink>,
     /// The final path.
     path: PathBuf,
     /// The temporary sibling the file is written to; removed on drop unless
     /// the file was renamed into place.
     tmp: PathBuf,
     renamed: bool,
-    /// None until the first message (see [`Self::channel_ids`]).
-    channel_ids: Option<[u16; 5]>,
+    /// Whether the channels are registered (see [`Self::register_channels`]).
+    channels_registered: bool,
     counts: [u64; 5],
     /// Log time of the last message written, in ns.
     last_log_time: Option<u64>,
     /// Bytes of message records in the open chunk.
     chunk_bytes: u64,
-    /// Reused encoding buffer.
-    buf: Vec<u8>,
 }
 
 /// What [`RecordWriter::finish`] wrote.
@@ -110,15 +110,14 @@ impl RecordWriter {
         let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
         // From here on, Drop removes `tmp` on any error.
         let mut w = RecordWriter {
-            mcap: None,
+            sink: None,
             path: path.to_path_buf(),
             tmp,
             renamed: false,
-            channel_ids: None,
+            channels_registered: false,
             counts: [0; 5],
             last_log_time: None,
             chunk_bytes: 0,
-            buf: Vec::with_capacity(16 * 1024),
         };
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -131,33 +130,21 @@ impl RecordWriter {
         let mcap = options
             .create(BufWriter::with_capacity(256 * 1024, file))
             .map_err(|e| w.mcap_err(e))?;
-        w.mcap = Some(mcap);
+        w.sink = Some(Sink::start(mcap, w.tmp.clone())?);
         Ok(w)
     }
 
-    /// The channel ids, registering every schema and channel on first use.
-    /// Registered with the first message (or at the finish), they go into
-    /// its chunk: registered earlier, they would fill a chunk of their own,
-    /// closed by the metadata that follows, whose time range (0 to 0, no
-    /// messages) `mcap info` counts as overlapping the first real chunk.
-    fn channel_ids(&mut self) -> Result<[u16; 5]> {
-        if let Some(ids) = self.channel_ids {
-            return Ok(ids);
+    /// Registers every schema and channel on first use. Registered with
+    /// the first message (or at the finish), they go into its chunk:
+    /// registered earlier, they would fill a chunk of their own, closed by
+    /// the metadata that follows, whose time range (0 to 0, no messages)
+    /// `mcap info` counts as overlapping the first real chunk.
+    fn register_channels(&mut self) -> Result<()> {
+        if !self.channels_registered {
+            self.writer()?.channels()?;
+            self.channels_registered = true;
         }
-        let Some(mcap) = self.mcap.as_mut() else {
-            return Err(self.failed());
-        };
-        let mut ids = [0; 5];
-        for (i, (topic, schema)) in CHANNELS.iter().enumerate() {
-            let schema_id = mcap
-                .add_schema(schema, SCHEMA_ENCODING, FILE_DESCRIPTOR_SET)
-                .map_err(|e| mcap_error(&self.tmp, e))?;
-            ids[i] = mcap
-                .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
-                .map_err(|e| mcap_error(&self.tmp, e))?;
-        }
-        self.channel_ids = Some(ids);
-        Ok(ids)
+        Ok(())
     }
 
     /// The final path of the file.
@@ -206,30 +193,22 @@ impl RecordWriter {
             name: name.to_string(),
             metadata: entries.clone(),
         };
-        let result = self.writer()?.write_metadata(&record);
-        result.map_err(|e| self.mcap_err(e))
+        self.writer()?.metadata(record)
     }
 
     /// Attaches a file (log and create time 0). Like [`Self::metadata`],
     /// this closes the current chunk.
     pub fn attachment(&mut self, name: &str, media_type: &str, data: &[u8]) -> Result<()> {
-        let attachment = mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: name.to_string(),
-            media_type: media_type.to_string(),
-            data: std::borrow::Cow::Borrowed(data),
-        };
-        let result = self.writer()?.attach(&attachment);
-        result.map_err(|e| self.mcap_err(e))
+        self.writer()?.attachment(name, media_type, data)
     }
 
     /// Finishes the file (summary, footer), fsyncs it and renames it to the
     /// final path.
     pub fn finish(mut self) -> Result<WriteSummary> {
         // A file without messages still lists its channels.
-        self.channel_ids()?;
-        let mut mcap = self.mcap.take().ok_or_else(|| self.failed())?;
+        self.register_channels()?;
+        let sink = self.sink.take().ok_or_else(|| self.failed())?;
+        let mut mcap = sink.finish()?;
         mcap.finish().map_err(|e| self.mcap_err(e))?;
         let file = mcap
             .into_inner()
@@ -274,49 +253,39 @@ impl RecordWriter {
                 ),
             ));
         }
-        let channel_id = self.channel_ids()?[channel];
-        self.buf.clear();
-        message
-            .encode(&mut self.buf)
-            .map_err(|e| Error::io(&self.tmp, std::io::Error::other(e)))?;
-        let header = mcap::records::MessageHeader {
-            channel_id,
+        self.register_channels()?;
+        let flush_first =
+            self.chunk_bytes >= CHUNK_SIZE && self.last_log_time.is_some_and(|last| time > last);
+        let tmp = &self.tmp;
+        let sink = self.sink.as_mut().ok_or_else(|| failed(tmp))?;
+        let bytes = sink.message(
+            channel,
             // Per channel, counting from 0.
-            sequence: self.counts[channel] as u32,
-            log_time: time,
-            // The source publishes a message when the recorder logs it.
-            publish_time: time,
-        };
-        let Some(mcap) = self.mcap.as_mut() else {
-            return Err(self.failed());
-        };
-        if self.chunk_bytes >= CHUNK_SIZE && self.last_log_time.is_some_and(|last| time > last) {
-            mcap.flush().map_err(|e| mcap_error(&self.tmp, e))?;
+            self.counts[channel] as u32,
+            time,
+            flush_first,
+            |buf| {
+                message
+                    .encode(buf)
+                    .map_err(|e| Error::io(tmp, std::io::Error::other(e)))
+            },
+        )?;
+        if flush_first {
             self.chunk_bytes = 0;
         }
-        mcap.write_to_known_channel(&header, &self.buf)
-            .map_err(|e| mcap_error(&self.tmp, e))?;
-        self.chunk_bytes += MESSAGE_RECORD_OVERHEAD + self.buf.len() as u64;
+        self.chunk_bytes += MESSAGE_RECORD_OVERHEAD + bytes as u64;
         self.last_log_time = Some(time);
         self.counts[channel] += 1;
         Ok(())
     }
 
-    fn writer(&mut self) -> Result<&mut McapWriter> {
-        match self.mcap.as_mut() {
-            Some(w) => Ok(w),
-            None => Err(Error::io(
-                &self.tmp,
-                std::io::Error::other("the recording was already finished or failed"),
-            )),
-        }
+    fn writer(&mut self) -> Result<&mut Sink> {
+        let tmp = &self.tmp;
+        self.sink.as_mut().ok_or_else(|| failed(tmp))
     }
 
     fn failed(&self) -> Error {
-        Error::io(
-            &self.tmp,
-            std::io::Error::other("the recording was already finished or failed"),
-        )
+        failed(&self.tmp)
     }
 
     fn mcap_err(&self, e: mcap::McapError) -> Error {
@@ -326,14 +295,20 @@ impl RecordWriter {
 
 impl Drop for RecordWriter {
     fn drop(&mut self) {
-        if let Some(mcap) = self.mcap.take() {
-            // into_inner() hands back the stream without writing a summary.
-            drop(mcap.into_inner());
-        }
+        // The sink's drop ends its thread and drops the stream without a
+        // summary, before the file is removed.
+        drop(self.sink.take());
         if !self.renamed {
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
+}
+
+fn failed(tmp: &Path) -> Error {
+    Error::io(
+        tmp,
+        std::io::Error::other("the recording was already finished or failed"),
+    )
 }
 
 /// A message timestamp in ns from t = 0, or an error naming `field`.
@@ -374,7 +349,7 @@ pub fn block_log_time(b: &ProbeBlock) -> Result<u64> {
     Ok(proto::ns_from_s(last as f64 / fs))
 }
 
-fn mcap_error(path: &Path, e: mcap::McapError) -> Error {
+pub(super) fn mcap_error(path: &Path, e: mcap::McapError) -> Error {
     match e {
         mcap::McapError::Io(io) => Error::io(path, io),
         other => Error::io(
