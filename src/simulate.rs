@@ -34,6 +34,7 @@ use crate::daq::{
 use crate::dynamics::Rotor;
 use crate::dynamics::integrate::{SpeedProfile, StateVector};
 use crate::dynamics::rest::RingDown;
+use crate::dynamics::rotation::Rotation;
 use crate::dynamics::stepper::{Stepper, steady_initial_state};
 use crate::dynamics::substep::SubStepper;
 use crate::error::{Error, Result};
@@ -393,10 +394,11 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
     let (mut t_prev, mut theta_prev) = (0.0, 0.0);
     let mut ended_early = None;
     let mut samples = 0u64;
+    let mut rotation = Rotation::new(profile.at(0.0).angle);
     for k in 0..total {
         let t = k as f64 / fs;
         let kin = profile.at(t);
-        let (sn, cs) = kin.angle.sin_cos();
+        let (sn, cs) = rotation.to(kin.angle);
         let tilt = match ring.as_mut() {
             Some(r) => r.next_tilt(),
             None => [cs * y[2] - sn * y[3], sn * y[2] + cs * y[3]],

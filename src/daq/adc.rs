@@ -64,13 +64,18 @@ impl Adc {
             return (v, !inside);
         }
         let lsb = self.lsb();
+        // Codes per volt: a multiplication per sample instead of a division
+        // (a caller's loop hoists the reciprocal). The code can differ from
+        // the division's only for a voltage within a rounding of a half-code
+        // boundary.
+        let per_volt = self.codes() / (hi - lo);
         let top = self.codes() - 1.0;
         let code = if v > hi {
             top
         } else if inside {
             // Non-negative here, so truncating x + 1/2 rounds to nearest
             // (one instruction, where `round` is a libm call).
-            (((v - lo) / lsb + 0.5) as u64 as f64).min(top)
+            (((v - lo) * per_volt + 0.5) as u64 as f64).min(top)
         } else {
             0.0
         };

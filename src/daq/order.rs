@@ -32,6 +32,7 @@ use nalgebra::Complex;
 use serde::Serialize;
 
 use crate::dynamics::harmonic::Harmonic;
+use crate::dynamics::rotation::Rotation;
 
 /// Highest order fitted jointly with 1X and 2X, so that 3X and 4X, where a
 /// signal has them, do not leak into 1X and 2X.
@@ -134,8 +135,7 @@ impl RevolutionTracker {
 /// products of two basis functions reduce to these, so the Gram matrix
 /// needs 2 * (2K + 1) running sums instead of (2K + 1)^2.
 #[inline]
-fn harmonics(theta: f64) -> ([f64; NB], [f64; NB]) {
-    let (s1, c1) = theta.sin_cos();
+fn harmonics((s1, c1): (f64, f64)) -> ([f64; NB], [f64; NB]) {
     let mut c = [0.0; NB];
     let mut s = [0.0; NB];
     c[0] = 1.0;
@@ -253,8 +253,9 @@ fn summarise(
     let mut cs = [0.0; NB];
     let mut ss = [0.0; NB];
     let mut b = [[0.0; 2]; NB];
+    let mut rotation = Rotation::new(samples.first().map_or(0.0, |&(t, _)| angle.at(t - t0)));
     for &(t, tilt) in samples {
-        let (c, s) = harmonics(angle.at(t - t0));
+        let (c, s) = harmonics(rotation.to(angle.at(t - t0)));
         for h in 0..NB {
             cs[h] += c[h];
             ss[h] += s[h];

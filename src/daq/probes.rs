@@ -238,7 +238,9 @@ impl ProbeArray {
     /// The gap [m] a probe voltage [V] stands for.
     #[inline]
     pub fn gap_from_voltage(&self, v: f64) -> f64 {
-        -v / self.sensitivity
+        // By the reciprocal, which a caller's loop over samples hoists: a
+        // division per probe and sample was a tenth of a run-up's time.
+        -v * (1.0 / self.sensitivity)
     }
 
     /// Whether a gap is inside the probe's linear range (edges included).

@@ -13,6 +13,7 @@ pub mod integrate;
 pub mod loads;
 pub mod modal;
 pub mod rest;
+pub mod rotation;
 pub mod stepper;
 pub mod substep;
 
