@@ -16,6 +16,12 @@ pub struct Adc {
     pub bits: u32,
     /// Input range (lo, hi) [V].
     pub range: (f64, f64),
+    /// LSB [V] and codes per volt, made once by [`Adc::new`] so that a
+    /// conversion is multiplications only (it runs three times a sample).
+    #[serde(skip)]
+    lsb: f64,
+    #[serde(skip)]
+    per_volt: f64,
 }
 
 impl Adc {
@@ -32,20 +38,26 @@ impl Adc {
                 "must be (lo, hi) with lo < hi, in V",
             ));
         }
-        Ok(Adc { bits, range })
+        let codes = (1u64 << bits) as f64;
+        let (lsb, per_volt) = if bits == 0 {
+            (0.0, 0.0)
+        } else {
+            ((hi - lo) / codes, codes / (hi - lo))
+        };
+        Ok(Adc {
+            bits,
+            range,
+            lsb,
+            per_volt,
+        })
     }
 
     /// Size of one code step [V]: the range over `2^bits` codes, or 0 for
     /// an ideal converter.
     pub fn lsb(&self) -> f64 {
-        if self.bits == 0 {
-            0.0
-        } else {
-            (self.range.1 - self.range.0) / self.codes()
-        }
+        self.lsb
     }
 
-    /// Number of codes, `2^bits`.
     #[inline]
     fn codes(&self) -> f64 {
         (1u64 << self.bits) as f64
@@ -63,12 +75,10 @@ impl Adc {
         if self.bits == 0 {
             return (v, !inside);
         }
-        let lsb = self.lsb();
-        // Codes per volt: a multiplication per sample instead of a division
-        // (a caller's loop hoists the reciprocal). The code can differ from
-        // the division's only for a voltage within a rounding of a half-code
-        // boundary.
-        let per_volt = self.codes() / (hi - lo);
+        let (lsb, per_volt) = (self.lsb, self.per_volt);
+        // By codes per volt, not a division by the LSB: the code can differ
+        // from the division's only for a voltage within a rounding of a
+        // half-code boundary.
         let top = self.codes() - 1.0;
         let code = if v > hi {
             top

@@ -93,15 +93,16 @@ impl Installation {
     /// convention as [`ProbeArray::gaps`]), axial offset `dz` and runout.
     #[inline]
     pub fn gaps(&self, tilt: [f64; 2], dz: f64, theta: f64) -> [f64; 3] {
-        std::array::from_fn(|k| {
+        // A plain loop: `array::from_fn` was not inlined into the sample loop.
+        let mut out = [0.0; 3];
+        for (k, g) in out.iter_mut().enumerate() {
             let (s, c) = self.sin_cos[k];
-            let g = (self.gaps[k] - dz) + self.radius * (tilt[0] * s - tilt[1] * c);
-            if self.runout[k].is_empty() {
-                g
-            } else {
-                g + self.runout_gap(k, theta)
+            *g = (self.gaps[k] - dz) + self.radius * (tilt[0] * s - tilt[1] * c);
+            if !self.runout[k].is_empty() {
+                *g += self.runout_gap(k, theta);
             }
-        })
+        }
+        out
     }
 
     /// Output of probe `k` for a gap [V].
