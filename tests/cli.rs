@@ -629,26 +629,27 @@ fn log_blocks_at_first_sample(src: &str, dst: &std::path::Path) {
 #[test]
 fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
     let fixture = "fixtures/tiny-gfc.mcap";
-    let text = ok(&["info", fixture]);
+    let text = ok(&["info", fixture, "--check"]);
     assert!(text.contains("\nDoctor:            clean\n"), "{text}");
     assert!(
         !text.contains("--- scenario.toml ---") && !text.contains("--- truth.json ---"),
         "{text}"
     );
     let scenario = std::fs::read_to_string("fixtures/tiny-gfc.toml").unwrap();
-    let with = ok(&["info", fixture, "--scenario"]);
+    let with = ok(&["info", fixture, "--check", "--scenario"]);
     assert!(
         with.starts_with(&text) && with.ends_with(&format!("\n--- scenario.toml ---\n{scenario}")),
         "{with}"
     );
-    let with = ok(&["info", fixture, "--truth"]);
+    let with = ok(&["info", fixture, "--check", "--truth"]);
     assert!(
         with.contains("\n--- truth.json ---\n{\n  \"as_built\": {")
             && with.contains("\"clipped_samples\": 0,"),
         "{with}"
     );
     assert!(!with.contains("--- scenario.toml ---"));
-    let v: serde_json::Value = serde_json::from_str(&ok(&["info", fixture, "--json"])).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&["info", fixture, "--check", "--json"])).unwrap();
     assert_eq!(v["doctor"]["clean"], true);
     assert_eq!(v["doctor"]["problems"], serde_json::json!([]));
     assert_eq!(v["scenario_toml"].as_str(), Some(scenario.as_str()));
@@ -665,7 +666,7 @@ fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
     let old = dir.path().join("old.mcap");
     log_blocks_at_first_sample(fixture, &old);
     let old = old.to_str().unwrap();
-    let out = crackrig(&["info", old]);
+    let out = crackrig(&["info", old, "--check"]);
     assert!(!out.status.success());
     let stdout = out.stdout_text();
     assert!(
@@ -679,10 +680,20 @@ fn info_runs_the_doctor_and_shows_the_embedded_texts_on_request() {
     let stderr = &out.stderr;
     assert!(stderr.contains("the doctor found 8 problem(s)"), "{stderr}");
     assert_eq!(out.code(), Some(DAMAGED), "{stderr}");
-    let out = crackrig(&["info", old, "--json"]);
+    let out = crackrig(&["info", old, "--check", "--json"]);
     assert!(!out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["doctor"]["clean"], false);
     assert_eq!(v["doctor"]["problems"][0]["check"], "log_time_order");
     assert_eq!(v["doctor"]["problems"].as_array().unwrap().len(), 8);
+
+    // Without --check, info reads the summary only: no doctor, and the
+    // file's summary is intact, so it succeeds.
+    let text = ok(&["info", old]);
+    assert!(
+        text.contains("\nDoctor:            not run (--check runs it"),
+        "{text}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&ok(&["info", old, "--json"])).unwrap();
+    assert_eq!(v["doctor"], serde_json::Value::Null);
 }

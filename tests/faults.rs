@@ -237,7 +237,8 @@ fn flipped_bytes_inside_chunks_are_errors_that_name_the_chunk() {
                 let path = dir.path().join("flipped.mcap");
                 std::fs::write(&path, &bad).unwrap();
                 let where_ = format!("at byte {at}");
-                for args in [vec!["info"], vec!["replay", "--max-rate", "-q"]] {
+                // info reads chunks only with --check.
+                for args in [vec!["info", "--check"], vec!["replay", "--max-rate", "-q"]] {
                     let mut a = args.clone();
                     a.insert(1, s(&path));
                     let run = crackrig(&a);

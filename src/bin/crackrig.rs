@@ -103,6 +103,10 @@ struct InfoArgs {
     /// Also print the embedded truth.json (text output)
     #[arg(long)]
     truth: bool,
+    /// Check the whole file: read every chunk (its CRC and data) and run the
+    /// doctor. Without it a complete file is described from its summary alone
+    #[arg(long)]
+    check: bool,
 }
 
 #[derive(Args)]
@@ -427,7 +431,7 @@ fn sweep(a: SweepArgs, out: &mut Printer) -> anyhow::Result<()> {
 }
 
 fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
-    let i = crackrig::record::info(&a.file)?;
+    let i = crackrig::record::info_with(&a.file, a.check)?;
     if a.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&i)?)?;
     } else {
@@ -449,12 +453,14 @@ fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
         }
         .into());
     }
-    if let Some(first) = i.doctor.problems.first() {
+    if let Some(d) = &i.doctor
+        && let Some(first) = d.problems.first()
+    {
         return Err(Error::Damaged {
             path: i.path.clone(),
             problem: format!(
                 "the doctor found {} problem(s) in the file, the first: {first}",
-                i.doctor.total()
+                d.total()
             ),
         }
         .into());

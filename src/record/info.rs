@@ -1,13 +1,19 @@
 //! `crackrig info`: what a recording holds, readable like `ros2 bag info`
 //! ([`Info::text`]) or as JSON (`Info` is `Serialize`).
 //!
-//! A file that is still being written, or truncated, is described from its
-//! intact prefix and marked incomplete rather than refused. A damaged chunk
-//! (its CRC or its zstd data) is an error that names the chunk's offset, as
-//! in replay: info reads every chunk once, since a summary that is intact
-//! says nothing about the chunks it indexes. Every file that reads is also
-//! put through the [`doctor`](super::doctor) (log-time order, chunk times,
-//! indexes, statistics).
+//! By default ([`info_with`] without `check`, `crackrig info`) a complete
+//! file is described from its header and summary alone, with the metadata
+//! and attachments read by the summary's indexes: no chunk is read, so the
+//! time does not grow with the recording. A file that is still being
+//! written, or truncated (no summary), is scanned once in bounded memory and
+//! described from its intact prefix, marked incomplete rather than refused.
+//!
+//! The full check ([`info`], `crackrig info --check`) also reads every chunk
+//! once, since a summary that is intact says nothing about the chunks it
+//! indexes: a damaged chunk (its CRC or its zstd data) is an error that
+//! names the chunk's offset, as in replay. It then puts the file through the
+//! [`doctor`](super::doctor) (log-time order, chunk times, indexes,
+//! statistics).
 //!
 //! The text shows the embedded `scenario.toml` and `truth.json` only when
 //! asked ([`TextOptions`]); the JSON always carries both, as strings, since
@@ -19,7 +25,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::doctor::{DoctorReport, doctor};
+use super::doctor::{DoctorReport, doctor_file};
 use super::reader::Recording;
 use super::{ATTACHMENT_SCENARIO, ATTACHMENT_TRUTH};
 use crate::error::Result;
@@ -50,8 +56,9 @@ pub struct Info {
     /// Text of the `truth.json` attachment, if present.
     pub truth_json: Option<String>,
     /// What the doctor found in the whole file (for an incomplete file, its
-    /// missing end is among the problems).
-    pub doctor: DoctorReport,
+    /// missing end is among the problems); None unless the check was asked
+    /// for.
+    pub doctor: Option<DoctorReport>,
 }
 
 /// What [`Info::text`] shows besides the summary.
@@ -92,13 +99,22 @@ pub struct AttachmentSummary {
     pub bytes: u64,
 }
 
-/// Describes the recording at `path`.
+/// Describes the recording at `path` and checks it whole: every chunk's
+/// CRC and the doctor (`crackrig info --check`).
 pub fn info(path: &Path) -> Result<Info> {
+    info_with(path, true)
+}
+
+/// Describes the recording at `path`; with `check`, as [`info`], else from
+/// its summary only (see the module documentation).
+pub fn info_with(path: &Path, check: bool) -> Result<Info> {
     let rec = Recording::open_prefix(path)?;
-    // Decompresses and CRC-checks every chunk (of the intact prefix, for an
-    // incomplete file, which is intact by construction).
-    for m in rec.messages() {
-        m?;
+    if check {
+        // Decompresses and CRC-checks every chunk (of the intact prefix, for
+        // an incomplete file, which is intact by construction).
+        for m in rec.messages() {
+            m?;
+        }
     }
     let duration_s = rec.duration_s();
     let channels = rec
@@ -126,7 +142,11 @@ pub fn info(path: &Path) -> Result<Info> {
             .find(|a| a.name == name)
             .map(|a| String::from_utf8_lossy(&a.data).into_owned())
     };
-    let doctor = doctor(rec.file_bytes());
+    let doctor = if check {
+        Some(doctor_file(path)?)
+    } else {
+        None
+    };
     Ok(Info {
         doctor,
         path: path.display().to_string(),
@@ -181,22 +201,14 @@ impl Info {
         );
         let _ = writeln!(w, "End:               {:.6} s", self.end_s);
         let _ = writeln!(w, "Messages:          {}", self.messages);
-        let d = &self.doctor;
-        if d.clean {
-            let _ = writeln!(w, "Doctor:            clean");
-        } else {
-            let n = d.total();
-            let _ = writeln!(
-                w,
-                "Doctor:            {n} problem{}",
-                if n == 1 { "" } else { "s" }
-            );
-            for p in &d.problems {
-                let _ = writeln!(w, "                     {p}");
+        match &self.doctor {
+            None => {
+                let _ = writeln!(
+                    w,
+                    "Doctor:            not run (--check runs it and reads every chunk)"
+                );
             }
-            if d.omitted > 0 {
-                let _ = writeln!(w, "                     ... and {} more", d.omitted);
-            }
+            Some(d) => doctor_text(w, d),
         }
         let topic_width = self
             .channels
@@ -307,6 +319,26 @@ fn human_bytes(n: u64) -> String {
     format!("{v:.1} {unit} ({n} bytes)")
 }
 
+/// The doctor's lines of [`Info::text`].
+fn doctor_text(w: &mut String, d: &DoctorReport) {
+    if d.clean {
+        let _ = writeln!(w, "Doctor:            clean");
+    } else {
+        let n = d.total();
+        let _ = writeln!(
+            w,
+            "Doctor:            {n} problem{}",
+            if n == 1 { "" } else { "s" }
+        );
+        for p in &d.problems {
+            let _ = writeln!(w, "                     {p}");
+        }
+        if d.omitted > 0 {
+            let _ = writeln!(w, "                     ... and {} more", d.omitted);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -382,6 +414,22 @@ mod tests {
         assert_eq!(json["complete"], true);
         assert_eq!(json["scenario_toml"], testutil::SCENARIO_TOML);
         assert_eq!(json["doctor"]["clean"], true);
+
+        // Without the check: the same description, from the summary alone.
+        let quick = info_with(&path, false).unwrap();
+        assert_eq!(quick.doctor, None);
+        assert_eq!(
+            Info {
+                doctor: info.doctor.clone(),
+                ..quick.clone()
+            },
+            info
+        );
+        let text = quick.text(&TextOptions::default());
+        assert!(
+            text.contains("Doctor:            not run (--check"),
+            "{text}"
+        );
     }
 
     #[test]
@@ -419,6 +467,9 @@ mod tests {
         std::fs::write(&path, &bytes).unwrap();
         let err = info(&path).unwrap_err().to_string();
         assert!(err.contains(&format!("chunk at byte {pos}")), "{err}");
+        // Without the check the intact summary describes it: no chunk is read.
+        let quick = info_with(&path, false).unwrap();
+        assert!(quick.complete && quick.messages > 0);
     }
 
     #[test]

@@ -34,7 +34,7 @@ pub mod reader;
 pub mod writer;
 
 pub use doctor::{Check, DoctorReport, Problem, doctor};
-pub use info::{Info, TextOptions, info};
+pub use info::{Info, TextOptions, info, info_with};
 pub use proto::{KeyphasorPulse, ProbeBlock, Revolution, TruthCrack, TruthState};
 pub use reader::{AttachmentInfo, ChannelInfo, Decoded, RecordMessage, Recording, SchemaInfo};
 pub use writer::{RecordWriter, WriteSummary};
