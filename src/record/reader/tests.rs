@@ -474,3 +474,163 @@ fn schemas_carry_their_data_in_complete_files_and_prefixes() {
     assert!(!prefix.is_complete());
     check(&prefix);
 }
+
+#[test]
+fn a_complete_file_opens_from_its_summary_without_reading_a_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let sample = testutil::sample(3000);
+    testutil::write(&path, &sample).unwrap();
+    let intact = Recording::open(&path).unwrap();
+    let mut data = std::fs::read(&path).unwrap();
+    // Every chunk's body overwritten: nothing in it is readable any more.
+    let mut pos = MAGIC.len();
+    let mut first_chunk = None;
+    while pos + MAGIC.len() < data.len() {
+        let (op, _, next) = frame(&data, pos, data.len()).unwrap();
+        if op == op::CHUNK {
+            first_chunk.get_or_insert(pos);
+            data[pos + RECORD_HEAD..next].fill(0xa5);
+        }
+        pos = next;
+    }
+    let first_chunk = first_chunk.unwrap();
+    let bad = dir.path().join("bad.mcap");
+    std::fs::write(&bad, &data).unwrap();
+    let rec = Recording::open(&bad).unwrap();
+    assert!(rec.is_complete());
+    assert_eq!(rec.channels(), intact.channels());
+    assert_eq!(
+        (rec.start_ns(), rec.end_ns()),
+        (intact.start_ns(), intact.end_ns())
+    );
+    assert_eq!(rec.metadata().unwrap(), sample.metadata);
+    assert_eq!(rec.attachments().unwrap(), intact.attachments().unwrap());
+    assert_eq!(rec.schemas().unwrap(), intact.schemas().unwrap());
+    // The messages are where the damage shows, at the first chunk.
+    let err = rec.messages().next().unwrap().unwrap_err().to_string();
+    assert!(
+        err.contains(&format!("chunk at byte {first_chunk}")),
+        "{err}"
+    );
+}
+
+#[test]
+fn metadata_and_attachments_without_indexes_are_found_by_a_scan() {
+    let dir = tempfile::tempdir().unwrap();
+    let metadata: BTreeMap<String, String> =
+        [("k".to_string(), "v".to_string())].into_iter().collect();
+    let mut got = Vec::new();
+    for indexes in [true, false] {
+        let path = dir.path().join(format!("indexes-{indexes}.mcap"));
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::WriteOptions::new()
+            .emit_metadata_indexes(indexes)
+            .emit_attachment_indexes(indexes)
+            .compression_threads(0)
+            .create(file)
+            .unwrap();
+        let ch = w
+            .add_channel(0, "/raw", "application/octet-stream", &BTreeMap::new())
+            .unwrap();
+        for k in 0..3u64 {
+            let header = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: k as u32,
+                log_time: k,
+                publish_time: k,
+            };
+            w.write_to_known_channel(&header, b"raw").unwrap();
+            w.write_metadata(&mcap::records::Metadata {
+                name: format!("m{k}"),
+                metadata: metadata.clone(),
+            })
+            .unwrap();
+            w.attach(&mcap::Attachment {
+                log_time: k,
+                create_time: k,
+                name: format!("a{k}"),
+                media_type: "text/plain".into(),
+                data: std::borrow::Cow::Owned(vec![k as u8; 10]),
+            })
+            .unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        let rec = Recording::open(&path).unwrap();
+        let s = rec.summary.as_ref().unwrap();
+        assert_eq!(s.metadata_indexes.len(), if indexes { 3 } else { 0 });
+        let names: Vec<_> = rec.metadata().unwrap().into_iter().map(|m| m.0).collect();
+        assert_eq!(names, ["m0", "m1", "m2"], "indexes {indexes}");
+        let attachments = rec.attachments().unwrap();
+        assert_eq!(attachments.len(), 3, "indexes {indexes}");
+        assert_eq!(attachments[2].data, vec![2u8; 10]);
+        got.push((rec.metadata().unwrap(), attachments));
+    }
+    assert_eq!(got[0], got[1]);
+}
+
+#[test]
+fn an_index_that_points_elsewhere_is_damage_named_by_its_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    testutil::write_sample(&path, 300).unwrap();
+    let mut rec = Recording::open(&path).unwrap();
+    let want = rec.metadata().unwrap();
+    let s = rec.summary.as_mut().unwrap();
+    let real = s.metadata_indexes[0].clone();
+    // Points at an attachment instead.
+    let (other, length) = (
+        s.attachment_indexes[0].offset,
+        s.attachment_indexes[0].length,
+    );
+    s.metadata_indexes[0].offset = other;
+    s.metadata_indexes[0].length = length;
+    let err = rec.metadata().unwrap_err();
+    assert!(matches!(err, Error::Damaged { .. }), "{err}");
+    let err = err.to_string();
+    assert!(
+        err.contains(&format!(
+            "the summary's metadata index points at a attachment record at byte {other}"
+        )),
+        "{err}"
+    );
+    let s = rec.summary.as_mut().unwrap();
+    s.metadata_indexes[0].offset = rec.size;
+    let err = rec.metadata().unwrap_err().to_string();
+    assert!(err.contains("outside the data section"), "{err}");
+    rec.summary.as_mut().unwrap().metadata_indexes[0] = real;
+    assert_eq!(rec.metadata().unwrap(), want);
+}
+
+#[test]
+fn a_declared_length_beyond_the_data_is_cut_off_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    testutil::write_sample(&path, 3000).unwrap();
+    let data_end = Recording::open(&path).unwrap().data_end;
+    let mut data = std::fs::read(&path).unwrap();
+    // The third record claims 200 MB (under CHUNK_LIMIT, over the file).
+    let (_, _, second) = frame(&data, MAGIC.len(), data.len()).unwrap();
+    let (_, _, third) = frame(&data, second, data.len()).unwrap();
+    data[third + 1..third + RECORD_HEAD].copy_from_slice(&200_000_000u64.to_le_bytes());
+    let bad = dir.path().join("bad.mcap");
+    std::fs::write(&bad, &data).unwrap();
+    let want = format!(
+        "record at byte {third} is cut off: its length 200000000 runs past byte {data_end} (record #2)"
+    );
+    // The summary is intact, so the file opens; the damage shows where the
+    // messages are read.
+    let rec = Recording::open(&bad).unwrap();
+    let items: Vec<_> = rec.messages().collect();
+    let err = items.last().unwrap().as_ref().unwrap_err();
+    assert!(matches!(err, Error::Damaged { .. }), "{err}");
+    assert!(err.to_string().contains(&want), "{err}");
+    // Cut before its summary, the file's prefix ends at that record.
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &data[..data_end as usize]).unwrap();
+    let rec = Recording::open_prefix(&cut).unwrap();
+    assert!(!rec.is_complete());
+    assert_eq!(rec.data_end, third as u64);
+    assert_eq!(all_messages(&rec).len() as u64, rec.message_count());
+}
