@@ -7,16 +7,19 @@
 //! rig runs live).
 //!
 //! Only `/rig/probes`, `/rig/keyphasor` and the `crackrig` metadata record
-//! are read. The whole recording is read in one pass; blocks are buffered
-//! because a keyphasor pulse is written before the block that holds its
-//! samples is complete, and pulses must be applied in time order.
+//! are read, in one streaming pass: each probe block is turned into tilts
+//! once the pulses that fall inside it are in hand ([`tracking`]), so the
+//! memory is that of the results (a few hundred bytes a revolution), not of
+//! the samples, unless [`ReadOptions::keep_tilts`] asks for every tilt.
+
+mod tracking;
 
 use std::path::Path;
 
-use crate::daq::{RevolutionSummary, RevolutionTracker};
+use crate::daq::RevolutionSummary;
 use crate::error::{Error, Result};
 use crate::record::proto::{KeyphasorPulse, ProbeBlock};
-use crate::record::{Decoded, Recording};
+use crate::record::{Decoded, RecordMessage, Recording};
 
 use super::calibration::Calibration;
 
@@ -76,83 +79,21 @@ impl Signals {
 
     /// [`read`](Self::read) for a recording already open.
     pub fn from_recording(rec: &Recording, opts: ReadOptions) -> Result<Signals> {
-        let cal = Calibration::from_recording(rec)?;
-        let (blocks, pulses) = collect(rec)?;
-        let mut s = Signals {
-            samples: 0,
-            clipped_samples: 0,
-            unusable_samples: 0,
-            missing_samples: 0,
-            pulses: pulses.iter().map(|p| p.time_s).collect(),
-            revolutions: Vec::new(),
-            tilts: None,
+        let calibration = Calibration::from_recording(rec)?;
+        let t = tracking::track(rec, &calibration, opts.keep_tilts)?;
+        check_channels(rec, t.blocks_seen, !t.pulses.is_empty())?;
+        Ok(Signals {
+            samples: t.samples,
+            clipped_samples: t.clipped_samples,
+            unusable_samples: t.unusable_samples,
+            missing_samples: t.missing_samples,
+            pulses: t.pulses,
+            revolutions: t.revolutions,
+            tilts: t.tilts,
             complete: rec.is_complete(),
             problem: rec.problem().map(str::to_string),
-            calibration: cal,
-        };
-        s.track(&blocks, &pulses, opts.keep_tilts);
-        Ok(s)
-    }
-
-    fn track(&mut self, blocks: &[ProbeBlock], pulses: &[KeyphasorPulse], keep: bool) {
-        let probes = &self.calibration.probes;
-        let fs = self.calibration.sample_rate_hz;
-        let slowest = self
-            .pulses
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .fold(0.0f64, f64::max);
-        let mut tracker = RevolutionTracker::with_capacity((fs * slowest.min(10.0)) as usize + 8);
-        let first = blocks.first().map_or(0, |b| b.first_sample);
-        let mut tilts = keep.then(|| TiltSeries {
-            t0: first as f64 / fs,
-            sample_rate_hz: fs,
-            xi: Vec::new(),
-            eta: Vec::new(),
-        });
-        let mut next_pulse = 0usize;
-        let mut expected = first;
-        for b in blocks {
-            if b.first_sample > expected {
-                self.missing_samples += b.first_sample - expected;
-                if let Some(ts) = tilts.as_mut() {
-                    let gap = (b.first_sample - expected) as usize;
-                    ts.xi.extend(std::iter::repeat_n(f32::NAN, gap));
-                    ts.eta.extend(std::iter::repeat_n(f32::NAN, gap));
-                }
-            }
-            let n = b.probe_a.len().min(b.probe_b.len()).min(b.probe_c.len());
-            for i in 0..n {
-                let k = b.first_sample + i as u64;
-                let t = k as f64 / fs;
-                while next_pulse < pulses.len() && pulses[next_pulse].time_s <= t {
-                    let p = &pulses[next_pulse];
-                    if let Some(r) = tracker.pulse(p.revolution, p.time_s) {
-                        self.revolutions.push(r);
-                    }
-                    next_pulse += 1;
-                }
-                let volts = [b.probe_a[i], b.probe_b[i], b.probe_c[i]];
-                let gaps = volts.map(|v| probes.gap_from_voltage(f64::from(v)));
-                let valid = gaps.map(|g| probes.in_linear_range(g));
-                self.samples += 1;
-                if valid.iter().any(|v| !v) {
-                    self.clipped_samples += 1;
-                }
-                let tilt = probes.tilts_from_gaps(gaps, valid);
-                match tilt {
-                    Some(tilt) => tracker.push(t, tilt),
-                    None => self.unusable_samples += 1,
-                }
-                if let Some(ts) = tilts.as_mut() {
-                    let [x, e] = tilt.unwrap_or([f64::NAN; 2]);
-                    ts.xi.push(x as f32);
-                    ts.eta.push(e as f32);
-                }
-            }
-            expected = expected.max(b.first_sample + n as u64);
-        }
-        self.tilts = tilts;
+            calibration,
+        })
     }
 
     /// Duration covered by the probe samples [s].
@@ -161,37 +102,53 @@ impl Signals {
     }
 }
 
-/// Probe blocks and keyphasor pulses in time order; an error names what is
-/// missing when a file has neither.
+/// Every probe block and keyphasor pulse, each in time order; an error
+/// names what is missing when a file has neither. For short records that
+/// are analysed whole (a slow roll); [`Signals`] streams instead.
 pub(crate) fn collect(rec: &Recording) -> Result<(Vec<ProbeBlock>, Vec<KeyphasorPulse>)> {
     let mut blocks = Vec::new();
     let mut pulses = Vec::new();
     for m in rec.messages() {
-        let m = m?;
-        match m.topic.as_str() {
-            TOPIC_PROBES | TOPIC_KEYPHASOR => {}
-            _ => continue,
-        }
-        match m.decode()? {
-            Decoded::Probes(b) => blocks.push(b),
-            Decoded::Keyphasor(p) => pulses.push(p),
-            _ => {
-                return Err(Error::Parse {
-                    context: rec.path().display().to_string(),
-                    message: format!(
-                        "channel {} has schema {}, expected crackrig.v1.ProbeBlock or crackrig.v1.KeyphasorPulse",
-                        m.topic, m.schema_name
-                    ),
-                });
-            }
+        match probe_or_pulse(rec, &m?)? {
+            Some(Decoded::Probes(b)) => blocks.push(b),
+            Some(Decoded::Keyphasor(p)) => pulses.push(p),
+            _ => {}
         }
     }
+    check_channels(rec, !blocks.is_empty(), !pulses.is_empty())?;
+    blocks.sort_by_key(|b| b.first_sample);
+    pulses.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    Ok((blocks, pulses))
+}
+
+/// The decoded probe block or pulse of a message on their topics, `None`
+/// for a message on another topic, an error naming the channel for another
+/// schema on those topics.
+fn probe_or_pulse(rec: &Recording, m: &RecordMessage) -> Result<Option<Decoded>> {
+    if m.topic != TOPIC_PROBES && m.topic != TOPIC_KEYPHASOR {
+        return Ok(None);
+    }
+    match m.decode()? {
+        d @ (Decoded::Probes(_) | Decoded::Keyphasor(_)) => Ok(Some(d)),
+        _ => Err(Error::Parse {
+            context: rec.path().display().to_string(),
+            message: format!(
+                "channel {} has schema {}, expected crackrig.v1.ProbeBlock or crackrig.v1.KeyphasorPulse",
+                m.topic, m.schema_name
+            ),
+        }),
+    }
+}
+
+/// The error for a file without probe blocks, or without pulses and
+/// without a keyphasor channel, naming what is missing and what is there.
+fn check_channels(rec: &Recording, have_blocks: bool, have_pulses: bool) -> Result<()> {
     // A keyphasor channel without pulses is a record at rest (a tap test);
     // a file without the channel is not a rig recording.
     let keyphasor_channel = rec.channels().iter().any(|c| c.topic == TOPIC_KEYPHASOR);
     let missing: Vec<&str> = [
-        (blocks.is_empty(), TOPIC_PROBES),
-        (pulses.is_empty() && !keyphasor_channel, TOPIC_KEYPHASOR),
+        (!have_blocks, TOPIC_PROBES),
+        (!have_pulses && !keyphasor_channel, TOPIC_KEYPHASOR),
     ]
     .iter()
     .filter(|(empty, _)| *empty)
@@ -221,7 +178,5 @@ pub(crate) fn collect(rec: &Recording) -> Result<(Vec<ProbeBlock>, Vec<Keyphasor
             ),
         });
     }
-    blocks.sort_by_key(|b| b.first_sample);
-    pulses.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
-    Ok((blocks, pulses))
+    Ok(())
 }

@@ -10,6 +10,7 @@
 #![allow(dead_code)]
 
 pub mod fault_runs;
+pub mod signals_reference;
 
 use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -170,6 +171,44 @@ pub fn rewrite_recording(
     log_time: impl Fn(&mcap::Message) -> Option<u64>,
     keep_metadata: impl Fn(&str) -> bool,
 ) {
+    let messages = mcap::MessageStream::new(bytes).unwrap().filter_map(|m| {
+        let m = m.unwrap();
+        log_time(&m).map(|t| (t, m))
+    });
+    write_messages(bytes, dst, messages, keep_metadata);
+}
+
+/// [`rewrite_recording`] with the messages written in the order of the
+/// key `key` gives them, (log time, rank among equal log times), stably,
+/// and every metadata record kept: the same data in another valid
+/// log-time order.
+pub fn rewrite_recording_sorted(
+    bytes: &[u8],
+    dst: &std::path::Path,
+    key: impl Fn(&mcap::Message) -> Option<(u64, u8)>,
+) {
+    let mut messages: Vec<((u64, u8), mcap::Message)> = mcap::MessageStream::new(bytes)
+        .unwrap()
+        .filter_map(|m| {
+            let m = m.unwrap();
+            key(&m).map(|k| (k, m))
+        })
+        .collect();
+    messages.sort_by_key(|(k, _)| *k);
+    write_messages(
+        bytes,
+        dst,
+        messages.into_iter().map(|((t, _), m)| (t, m)),
+        |_| true,
+    );
+}
+
+fn write_messages<'a>(
+    bytes: &[u8],
+    dst: &std::path::Path,
+    messages: impl Iterator<Item = (u64, mcap::Message<'a>)>,
+    keep_metadata: impl Fn(&str) -> bool,
+) {
     let file = std::io::BufWriter::new(std::fs::File::create(dst).unwrap());
     let mut w = mcap::WriteOptions::new()
         .library("test")
@@ -177,9 +216,7 @@ pub fn rewrite_recording(
         .unwrap();
     let summary = mcap::Summary::read(bytes).unwrap().unwrap();
     let mut ids = std::collections::HashMap::new();
-    for m in mcap::MessageStream::new(bytes).unwrap() {
-        let m = m.unwrap();
-        let Some(t) = log_time(&m) else { continue };
+    for (t, m) in messages {
         let id = *ids.entry(m.channel.id).or_insert_with(|| {
             let schema = m.channel.schema.as_ref().unwrap();
             let sid = w
