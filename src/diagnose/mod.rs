@@ -457,6 +457,23 @@ const MAX_TRANSIENT_REVOLUTIONS: usize = 20_000;
 /// Revolutions averaged into one point outside the transient window, where
 /// the 2X changes slowly with speed.
 const STEADY_BIN_REVOLUTIONS: usize = 8;
+/// Revolutions averaged into one point of the grid's seed data, near the
+/// apparent peak (within [`SEED_NEAR_PEAK_HZ`]) and away from it.
+const SEED_BIN_REVOLUTIONS: [usize; 2] = [8, 64];
+const SEED_NEAR_PEAK_HZ: f64 = 2.0;
+
+/// How many times more revolutions each steady and seed bin holds: one for a
+/// ramp of at most [`MAX_TRANSIENT_REVOLUTIONS`] (every bundled ramp), and
+/// proportionally more for a longer one, so that the model's points, and
+/// with them the cost of every evaluation of the fit and the fault
+/// classification, stop growing with the run's length (a one-hour run-up
+/// has 207 000 revolutions). The bins then span at most `8 / 20000` of the
+/// ramp's speed range each (0.01 Hz on 25 Hz), narrower than the bundled
+/// run-up's eight-revolution bins (0.03 to 0.04 Hz), over which the 2X
+/// changes by a second-order amount only.
+fn bin_widening(revolutions: usize) -> usize {
+    revolutions.div_ceil(MAX_TRANSIENT_REVOLUTIONS).max(1)
+}
 
 /// The points the model is fitted to, and the binned seed version.
 pub fn fit_data(a: &Analysis) -> (FitData, FitData) {
@@ -541,6 +558,8 @@ pub fn fit_data(a: &Analysis) -> (FitData, FitData) {
     };
     // Inside the window one point per revolution (the transient model's);
     // outside, bins of the steady model.
+    let widen = bin_widening(revs.len());
+    let steady_bin = STEADY_BIN_REVOLUTIONS * widen;
     let mut points = Vec::new();
     let mut k = 0;
     while k < pts.len() {
@@ -551,7 +570,7 @@ pub fn fit_data(a: &Analysis) -> (FitData, FitData) {
             continue;
         }
         let mut n = 1;
-        while n < STEADY_BIN_REVOLUTIONS
+        while n < steady_bin
             && k + n < pts.len()
             && !(transient.is_some()
                 && revs[k + n].start_s >= compare_from
@@ -566,11 +585,8 @@ pub fn fit_data(a: &Analysis) -> (FitData, FitData) {
     let mut seed = Vec::new();
     let mut k = 0;
     while k < pts.len() {
-        let n = if (pts[k].speed_hz - f_peak).abs() < 2.0 {
-            8
-        } else {
-            64
-        };
+        let near = (pts[k].speed_hz - f_peak).abs() < SEED_NEAR_PEAK_HZ;
+        let n = SEED_BIN_REVOLUTIONS[usize::from(!near)] * widen;
         let chunk = &pts[k..(k + n).min(pts.len())];
         seed.push(binned(chunk, &a.floor));
         k += n;
