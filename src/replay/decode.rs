@@ -9,6 +9,14 @@
 //! default value (`clipped_samples: 0`), and 64-bit integers as JSON numbers
 //! (`first_sample: 500`, exact below 2^53). Timestamps are RFC 3339 strings.
 //! Channels whose messages are already JSON pass through as they are.
+//!
+//! Most messages are written by [`direct`], straight from their wire bytes;
+//! prost-reflect writes the rest and stays the reference the direct path is
+//! tested against.
+
+mod direct;
+#[cfg(test)]
+mod equivalence;
 
 use prost::Message as _;
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, SerializeOptions};
@@ -19,7 +27,8 @@ use crate::error::{Error, Result};
 /// How one channel's messages become JSON.
 #[derive(Debug, Clone)]
 enum Codec {
-    Protobuf(MessageDescriptor),
+    /// The direct transcoder where the schema allows one.
+    Protobuf(MessageDescriptor, Option<direct::Transcoder>),
     Json,
 }
 
@@ -37,10 +46,7 @@ impl JsonDecoder {
         let codecs = channels.iter().map(codec).collect::<Result<Vec<_>>>()?;
         Ok(JsonDecoder {
             codecs,
-            options: SerializeOptions::new()
-                .use_proto_field_name(true)
-                .skip_default_fields(false)
-                .stringify_64_bit_integers(false),
+            options: serialize_options(),
         })
     }
 
@@ -62,7 +68,13 @@ impl JsonDecoder {
             ),
         };
         match &self.codecs[index] {
-            Codec::Protobuf(desc) => {
+            Codec::Protobuf(desc, direct) => {
+                if direct
+                    .as_ref()
+                    .is_some_and(|t| t.write(&message.data, out).is_ok())
+                {
+                    return Ok(());
+                }
                 let m = DynamicMessage::decode(desc.clone(), message.data.as_slice())
                     .map_err(|e| bad(e.to_string()))?;
                 let mut ser = serde_json::Serializer::new(&mut *out);
@@ -79,6 +91,14 @@ impl JsonDecoder {
         }
         Ok(())
     }
+}
+
+/// The choices of the module documentation, as prost-reflect takes them.
+fn serialize_options() -> SerializeOptions {
+    SerializeOptions::new()
+        .use_proto_field_name(true)
+        .skip_default_fields(false)
+        .stringify_64_bit_integers(false)
 }
 
 fn codec(c: &Channel) -> Result<Codec> {
@@ -130,7 +150,8 @@ fn codec(c: &Channel) -> Result<Codec> {
             c.schema_name
         ))
     })?;
-    Ok(Codec::Protobuf(desc))
+    let direct = direct::Transcoder::new(&desc);
+    Ok(Codec::Protobuf(desc, direct))
 }
 
 #[cfg(test)]

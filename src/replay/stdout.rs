@@ -8,15 +8,21 @@
 //! (`| head`) is not an error: the sink reports [`Delivery::Closed`] and the
 //! replay ends quietly.
 
-use std::io::{self, Write};
+use std::io::{self, BufWriter, Write};
 
 use super::decode::JsonDecoder;
 use super::{Channel, Delivery, Sink};
 use crate::error::{Error, Result};
 use crate::record::{Decoded, RecordMessage};
+use serde_json::ser::{CompactFormatter, Formatter as _};
 
 /// Header row of the CSV format.
 pub const CSV_HEADER: &str = "time_s,probe_a_v,probe_b_v,probe_c_v";
+
+/// Bytes buffered before a write to stdout at `--max-rate`: a few lines of
+/// probe blocks per system call, and within what a pipe holds (64 kB on
+/// Linux) several times over.
+const BUFFER_BYTES: usize = 256 * 1024;
 
 /// Maps a write error: a closed pipe ends the replay, anything else fails it.
 fn written(r: io::Result<()>) -> Result<Delivery> {
@@ -38,8 +44,10 @@ fn write_out(out: &mut impl Write, bytes: &[u8], flush_each: bool) -> Result<Del
 
 /// One JSON object per line per message.
 pub struct NdjsonSink<W: Write> {
-    out: W,
+    out: BufWriter<W>,
     decoder: JsonDecoder,
+    /// Per channel, the line up to the log time: `{"topic":"...","log_time_ns":`.
+    heads: Vec<Box<[u8]>>,
     flush_each: bool,
     bytes: u64,
 }
@@ -48,9 +56,21 @@ impl<W: Write> NdjsonSink<W> {
     /// Decodes `channels` by their embedded schemas; `flush_each` for a
     /// paced replay.
     pub fn new(out: W, channels: &[Channel], flush_each: bool) -> Result<Self> {
+        let heads = channels
+            .iter()
+            .map(|c| {
+                let mut head = b"{\"topic\":".to_vec();
+                serde_json::to_writer(&mut head, &c.topic).map_err(|e| {
+                    Error::Model(format!("cannot write the topic {:?} as JSON: {e}", c.topic))
+                })?;
+                head.extend_from_slice(b",\"log_time_ns\":");
+                Ok(head.into_boxed_slice())
+            })
+            .collect::<Result<_>>()?;
         Ok(NdjsonSink {
-            out,
+            out: BufWriter::with_capacity(BUFFER_BYTES, out),
             decoder: JsonDecoder::new(channels)?,
+            heads,
             flush_each,
             bytes: 0,
         })
@@ -65,11 +85,10 @@ impl<W: Write> Sink for NdjsonSink<W> {
         m: &RecordMessage,
         out: &mut Vec<u8>,
     ) -> Result<()> {
-        out.extend_from_slice(b"{\"topic\":");
-        serde_json::to_writer(&mut *out, &channel.topic)
-            .map_err(|e| Error::Model(format!("cannot write the topic as JSON: {e}")))?;
+        out.extend_from_slice(&self.heads[index]);
         // Writing into a Vec cannot fail.
-        let _ = write!(out, ",\"log_time_ns\":{},\"message\":", m.log_time_ns);
+        let _ = CompactFormatter.write_u64(out, m.log_time_ns);
+        out.extend_from_slice(b",\"message\":");
         self.decoder.write_json(index, channel, m, out)?;
         out.extend_from_slice(b"}\n");
         Ok(())
@@ -94,7 +113,7 @@ impl<W: Write> Sink for NdjsonSink<W> {
 
 /// One CSV row per probe sample, for ProbeBlock channels only.
 pub struct CsvSink<W: Write> {
-    out: W,
+    out: BufWriter<W>,
     rows: u64,
     header_written: bool,
     flush_each: bool,
@@ -104,7 +123,7 @@ impl<W: Write> CsvSink<W> {
     /// A CSV writer; `flush_each` for a paced replay.
     pub fn new(out: W, flush_each: bool) -> Self {
         CsvSink {
-            out,
+            out: BufWriter::with_capacity(BUFFER_BYTES, out),
             rows: 0,
             header_written: false,
             flush_each,
