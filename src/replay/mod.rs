@@ -53,6 +53,9 @@ pub const DEFAULT_WS_PORT: u16 = 8765;
 pub const DEFAULT_UDP_PORT: u16 = 8766;
 /// Messages the reader thread may read ahead of the pacing loop.
 const READ_AHEAD: usize = 256;
+/// Messages the reader hands over at a time: one hand-over per message
+/// cost a tenth of a replay at `--max-rate` in waking the other thread.
+const BATCH: usize = 64;
 /// Topics under this prefix are ground truth.
 pub const TRUTH_PREFIX: &str = "/truth/";
 
@@ -607,6 +610,10 @@ fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result<Plan> {
     Ok(p)
 }
 
+/// Selected messages as the reader thread hands them over, with their
+/// channel index.
+type Batch = Vec<(usize, RecordMessage)>;
+
 /// When a pass starts.
 #[derive(Debug, Clone, Copy)]
 enum Start {
@@ -664,26 +671,34 @@ impl Player<'_> {
         let p = self.plan;
         let cancel = AtomicBool::new(false);
         std::thread::scope(|scope| {
-            let (tx, rx) =
-                std::sync::mpsc::sync_channel::<Result<(usize, RecordMessage)>>(READ_AHEAD);
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Batch>>(READ_AHEAD / BATCH);
             let cancel = &cancel;
             scope.spawn(move || {
+                let mut batch = Vec::with_capacity(BATCH);
                 for m in rec.messages() {
                     if cancel.load(Ordering::Relaxed) {
                         return;
                     }
-                    let item = match m {
+                    match m {
                         Ok(m) => match p.by_topic.get(&m.topic) {
-                            Some(&index) => Ok((index, m)),
+                            Some(&index) => batch.push((index, m)),
                             None => continue,
                         },
-                        Err(e) => Err(e),
-                    };
-                    let failed = item.is_err();
-                    if tx.send(item).is_err() || failed {
-                        return;
+                        Err(e) => {
+                            // What came before the error is played first.
+                            let _ = tx.send(Ok(std::mem::take(&mut batch)));
+                            let _ = tx.send(Err(e));
+                            return;
+                        }
+                    }
+                    if batch.len() == BATCH {
+                        let full = std::mem::replace(&mut batch, Vec::with_capacity(BATCH));
+                        if tx.send(Ok(full)).is_err() {
+                            return;
+                        }
                     }
                 }
+                let _ = tx.send(Ok(batch));
             });
             let played = self.play(rx, start);
             // Ends the reader at its next message if this pass ended early.
@@ -696,7 +711,7 @@ impl Player<'_> {
     /// documentation).
     fn play(
         &mut self,
-        rx: std::sync::mpsc::Receiver<Result<(usize, RecordMessage)>>,
+        rx: std::sync::mpsc::Receiver<Result<Batch>>,
         start: Start,
     ) -> Result<Option<Ending>> {
         let p = self.plan;
@@ -715,25 +730,26 @@ impl Player<'_> {
         let mut heap = BinaryHeap::new();
         let mut n = 0u64;
         let mut max_seen = 0u64;
-        for item in first.into_iter().chain(rx.iter()) {
-            let (index, m) = item?;
-            let t = m.log_time_ns;
-            max_seen = max_seen.max(t);
-            if t >= p.window_start && t < p.window_end {
-                heap.push(Pending { t, n, index, m });
-                n += 1;
-            }
-            // Nothing still to come can be earlier than max_seen - lag.
-            while heap
-                .peek()
-                .is_some_and(|top: &Pending| top.t.saturating_add(p.lag) <= max_seen)
-            {
-                if let Some(end) = self.dispatch(heap.pop().expect("peeked"))? {
-                    return Ok(Some(end));
+        'read: for batch in first.into_iter().chain(rx.iter()) {
+            for (index, m) in batch? {
+                let t = m.log_time_ns;
+                max_seen = max_seen.max(t);
+                if t >= p.window_start && t < p.window_end {
+                    heap.push(Pending { t, n, index, m });
+                    n += 1;
                 }
-            }
-            if max_seen.saturating_sub(p.lag) >= p.window_end {
-                break;
+                // Nothing still to come can be earlier than max_seen - lag.
+                while heap
+                    .peek()
+                    .is_some_and(|top: &Pending| top.t.saturating_add(p.lag) <= max_seen)
+                {
+                    if let Some(end) = self.dispatch(heap.pop().expect("peeked"))? {
+                        return Ok(Some(end));
+                    }
+                }
+                if max_seen.saturating_sub(p.lag) >= p.window_end {
+                    break 'read;
+                }
             }
         }
         while let Some(next) = heap.pop() {
