@@ -20,6 +20,7 @@ use crackrig::record::{RecordMessage, Recording};
 use crackrig::replay::stdout::NdjsonSink;
 use crackrig::replay::{Channel, Sink, is_truth};
 use crackrig::scenario::Scenario;
+use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, SerializeOptions};
 
 const SCENARIO: &str = "gfc-40pct-6mm-runup";
 /// Passes of each measurement; the median is printed.
@@ -95,6 +96,7 @@ fn decode_and_format(rec: &Recording) {
         })
         .collect();
     let t = median(times).as_secs_f64();
+    let reference = reference_decode(&channels, &messages);
     println!(
         "decode+format: {} messages ({:.2} MB protobuf -> {:.2} MB NDJSON) in {:.1} ms: {:.0} k messages/s, {:.0} MB/s in, {:.0} MB/s out (median of {PASSES})",
         messages.len(),
@@ -105,6 +107,43 @@ fn decode_and_format(rec: &Recording) {
         in_bytes as f64 / t / 1e6,
         out_bytes as f64 / t / 1e6
     );
+    println!(
+        "  the same messages through prost-reflect's DynamicMessage (the fallback, and every message before the direct path): {:.1} ms, {:.1}x the time",
+        reference * 1e3,
+        reference / t
+    );
+}
+
+/// Seconds (median) to decode and serialise the message bodies as
+/// prost-reflect does, with replay's options.
+fn reference_decode(channels: &[Channel], messages: &[(usize, RecordMessage)]) -> f64 {
+    let descs: Vec<MessageDescriptor> = channels
+        .iter()
+        .map(|c| {
+            DescriptorPool::decode(c.schema_data.as_slice())
+                .unwrap()
+                .get_message_by_name(&c.schema_name)
+                .unwrap()
+        })
+        .collect();
+    let options = SerializeOptions::new()
+        .use_proto_field_name(true)
+        .skip_default_fields(false)
+        .stringify_64_bit_integers(false);
+    let mut out = Vec::new();
+    let times: Vec<Duration> = (0..PASSES)
+        .map(|_| {
+            let t = Instant::now();
+            for (i, m) in messages {
+                out.clear();
+                let d = DynamicMessage::decode(descs[*i].clone(), m.data.as_slice()).unwrap();
+                d.serialize_with_options(&mut serde_json::Serializer::new(&mut out), &options)
+                    .unwrap();
+            }
+            t.elapsed()
+        })
+        .collect();
+    median(times).as_secs_f64()
 }
 
 fn read_file(rec: &Recording) {
