@@ -3,9 +3,9 @@
 //! repeated fields, nested messages and `google.protobuf.Timestamp`. It
 //! exists for speed. prost-reflect, the reference (and the fallback), first
 //! builds a `DynamicMessage` that holds every element of a packed float
-//! array as its own 56-byte `Value` in a freshly grown `Vec`, then walks it
-//! to serialise: for a probe block of 3000 floats that is most of the cost
-//! of a line. Here each element is decoded by prost's own wire functions
+//! array as its own `Value` enum in a freshly grown `Vec`, then walks it
+//! to serialise: on the bundled run-up that took twice the time of this
+//! path (`cargo bench --bench replay`). Here each element is decoded by prost's own wire functions
 //! (`prost::encoding::<kind>::merge`, what prost's generated code calls) and
 //! written at once by serde_json's own formatter (`CompactFormatter`), into
 //! the caller's buffer, without allocating.
