@@ -50,7 +50,9 @@ impl Rotation {
     pub fn to(&mut self, angle: f64) -> (f64, f64) {
         let step = angle - self.angle;
         self.steps += 1;
-        if self.steps >= ANCHOR_STEPS || !(step.abs() <= MAX_STEP_RAD) {
+        // False for a NaN step too, which then takes the angle afresh.
+        let in_range = step.abs() <= MAX_STEP_RAD;
+        if self.steps >= ANCHOR_STEPS || !in_range {
             *self = Rotation::new(angle);
         } else {
             let (s, c) = small_sin_cos(step);
