@@ -98,7 +98,12 @@ impl Installation {
         for (k, g) in out.iter_mut().enumerate() {
             let (s, c) = self.sin_cos[k];
             *g = (self.gaps[k] - dz) + self.radius * (tilt[0] * s - tilt[1] * c);
-            if !self.runout[k].is_empty() {
+        }
+        // Tested once, outside the loop: inside it, the compiler hoisted the
+        // runout's `rem_euclid` (an fmod call) above the test, paying it at
+        // every sample of a run without runout.
+        if self.runout.iter().any(|r| !r.is_empty()) {
+            for (k, g) in out.iter_mut().enumerate() {
                 *g += self.runout_gap(k, theta);
             }
         }
