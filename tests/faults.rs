@@ -212,6 +212,25 @@ fn truncated_files_are_refused_or_played_as_their_intact_prefix() {
     }
 }
 
+/// Messages that replay sends by default (truth withheld) from the chunks
+/// that start before byte `at`, read by the library chunk by chunk.
+fn replayable_before(path: &Path, at: usize) -> usize {
+    let rec = Recording::open(path).unwrap();
+    let mut n = 0;
+    for span in rec.chunk_spans().unwrap() {
+        if span.offset as usize >= at {
+            break;
+        }
+        n += rec
+            .chunk_messages(&span)
+            .unwrap()
+            .map(Result::unwrap)
+            .filter(|m| !m.topic.starts_with("/truth/"))
+            .count();
+    }
+    n
+}
+
 #[test]
 fn flipped_bytes_inside_chunks_are_errors_that_name_the_chunk() {
     let dir = tempfile::tempdir().unwrap();
@@ -224,7 +243,10 @@ fn flipped_bytes_inside_chunks_are_errors_that_name_the_chunk() {
             .filter(|r| r.1 == OP_CHUNK)
             .collect();
         assert!(!chunks.is_empty());
+        let intact = crackrig(&["replay", s(source), "--max-rate", "-q"])
+            .succeeded("replay of the intact file");
         for &(at, _, end) in &chunks {
+            let before = replayable_before(source, at);
             // The chunk body after its two timestamps (which are only an
             // index: nothing checks them): the uncompressed size and CRC,
             // the compression name, the records' length and the zstd data.
@@ -237,20 +259,41 @@ fn flipped_bytes_inside_chunks_are_errors_that_name_the_chunk() {
                 let path = dir.path().join("flipped.mcap");
                 std::fs::write(&path, &bad).unwrap();
                 let where_ = format!("at byte {at}");
-                // info reads chunks only with --check.
-                for args in [vec!["info", "--check"], vec!["replay", "--max-rate", "-q"]] {
+                // info reads chunks only with --check; replay --check reads
+                // them all before it sends anything.
+                for args in [
+                    vec!["info", "--check"],
+                    vec!["replay", "--max-rate", "-q", "--check"],
+                    vec!["replay", "--max-rate", "-q"],
+                ] {
                     let mut a = args.clone();
                     a.insert(1, s(&path));
                     let run = crackrig(&a);
-                    let what = format!("{} with byte {off} of the chunk at {at} flipped", args[0]);
+                    let what = format!(
+                        "{} with byte {off} of the chunk at {at} flipped",
+                        args.join(" ")
+                    );
                     let msg = run.failed_with(DAMAGED, &what);
                     assert!(
                         msg.contains("chunk") && msg.contains(&where_),
                         "{what}: {msg}"
                     );
+                    if args[0] == "info" {
+                        continue;
+                    }
+                    let sent = run.stdout_text();
+                    if args.contains(&"--check") {
+                        assert!(sent.is_empty(), "{what}: replay --check sent data");
+                        continue;
+                    }
+                    // Without --check the replay plays on until the damaged
+                    // chunk: what it sent is the start of the intact replay,
+                    // and nothing of the damaged chunk or after it.
+                    assert!(intact.starts_with(&sent), "{what}: not the intact start");
+                    let lines = sent.lines().count();
                     assert!(
-                        run.stdout.is_empty() || args[0] == "info",
-                        "{what}: replay sent data"
+                        lines <= before,
+                        "{what}: {lines} messages sent, {before} are before the chunk"
                     );
                 }
                 tried += 1;

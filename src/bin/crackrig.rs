@@ -149,6 +149,9 @@ struct ReplayArgs {
     /// Play the intact prefix of a file that is incomplete (still being written or cut short)
     #[arg(long)]
     allow_incomplete: bool,
+    /// Read every chunk first (checking its CRC), so that a damaged file sends nothing; without it replay starts at once from the summary and stops at a damaged chunk
+    #[arg(long)]
+    check: bool,
     /// With --to ws: start playing once a client has subscribed
     #[arg(long)]
     wait_for_subscriber: bool,
@@ -299,6 +302,7 @@ fn replay(a: ReplayArgs) -> anyhow::Result<Status> {
         exclude_topics: a.exclude_topics,
         include_truth: a.include_truth,
         allow_incomplete: a.allow_incomplete,
+        check: a.check,
         to: a.to,
         format: a.format,
         wait_for_subscriber: a.wait_for_subscriber,

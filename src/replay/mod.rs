@@ -6,11 +6,18 @@
 //!
 //! Playback is in log-time order. Our writer stores a probe block when it is
 //! full, stamped with its first sample, so file order is not log-time
-//! order. A first pass over the file measures how far any message comes
-//! after a later-stamped one (the reorder lag, one block for our files) and
-//! checks that every chunk is intact before anything is sent; each pass
-//! then streams the file through a heap that holds only the messages within
-//! that lag. Memory stays at one reorder window, not the whole recording.
+//! order. The [`plan`] bounds how far any message comes after a
+//! later-stamped one (the reorder lag: from the summary's chunk indexes, at
+//! most a chunk's span of log time for our files; measured by a first pass
+//! over a file without a summary or with `--check`); each pass then streams
+//! the file through a heap that holds only the messages within that lag.
+//! Memory stays at one reorder window, not the whole recording.
+//!
+//! Every chunk's CRC is checked before any of its records is used. Without
+//! `--check` a damaged chunk met during the replay ends it with
+//! [`Error::Damaged`] naming the chunk's byte offset, after what came before
+//! it was sent; with `--check` every chunk is read before the first message
+//! is sent, so a damaged file sends nothing.
 //!
 //! Ground truth (`/truth/...`) is withheld unless `--include-truth`: the
 //! pipeline under test must not see the answer. A file without a footer
@@ -19,12 +26,13 @@
 
 pub mod decode;
 pub mod pacing;
+mod plan;
 pub mod stats;
 pub mod stdout;
 pub mod udp;
 pub mod ws;
 
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
 use std::fmt;
 use std::io::Write;
 use std::net::{SocketAddr, ToSocketAddrs};
@@ -36,8 +44,9 @@ use std::time::{Duration, Instant};
 pub use stats::{Ending, Report, TopicCount};
 
 use crate::error::{Error, Result, check_positive, check_range};
-use crate::record::{RecordMessage, Recording, SCHEMA_PROBES};
+use crate::record::{RecordMessage, Recording};
 use pacing::Pacer;
+use plan::{Plan, plan};
 use stats::Lateness;
 
 /// Slowest and fastest `--rate`.
@@ -228,6 +237,9 @@ pub struct ReplayOptions {
     pub include_truth: bool,
     /// Play the intact prefix of a file that is not complete.
     pub allow_incomplete: bool,
+    /// Read every chunk before sending anything, so that a damaged file
+    /// sends nothing (see [`plan`]).
+    pub check: bool,
     /// `stdout`, `udp://HOST:PORT` or `ws://HOST:PORT`.
     pub to: String,
     /// `ndjson` or `csv` (stdout only).
@@ -252,6 +264,7 @@ impl Default for ReplayOptions {
             exclude_topics: Vec::new(),
             include_truth: false,
             allow_incomplete: false,
+            check: false,
             to: "stdout".into(),
             format: "ndjson".into(),
             wait_for_subscriber: false,
@@ -444,167 +457,6 @@ fn check(opts: &ReplayOptions) -> Result<Checked> {
         format,
         filter: TopicFilter::new(&opts.topics, &opts.exclude_topics, opts.include_truth)?,
     })
-}
-
-/// The channels to play and what the first pass found.
-struct Plan {
-    channels: Vec<Channel>,
-    by_topic: HashMap<String, usize>,
-    withheld: Vec<String>,
-    window_start: u64,
-    /// Exclusive; u64::MAX without `--duration`.
-    window_end: u64,
-    /// See the module documentation.
-    lag: u64,
-    messages: u64,
-    first_ns: u64,
-    last_ns: u64,
-    max_message: usize,
-}
-
-fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result<Plan> {
-    let infos = rec.channels();
-    let topics: Vec<&str> = infos.iter().map(|i| i.topic.as_str()).collect();
-    let listing = || topics.join(", ");
-    if let Some(p) = c.filter.unmatched_include(&topics) {
-        return Err(Error::Parse {
-            context: format!("{} = {:?}", p.option, p.text),
-            message: format!(
-                "matches no topic of {} (its topics: {})",
-                rec.path().display(),
-                listing()
-            ),
-        });
-    }
-    let schemas = rec.schemas()?;
-    let mut channels = Vec::new();
-    let mut withheld = Vec::new();
-    for info in &infos {
-        match c.filter.select(&info.topic) {
-            Selection::Played => {}
-            Selection::Withheld => {
-                withheld.push(info.topic.clone());
-                continue;
-            }
-            Selection::NotListed | Selection::Excluded => continue,
-        }
-        if c.format == Format::Csv && info.schema_name != SCHEMA_PROBES {
-            continue;
-        }
-        let schema = schemas.iter().find(|s| s.name == info.schema_name);
-        channels.push(Channel {
-            id: info.id,
-            topic: info.topic.clone(),
-            schema_name: info.schema_name.clone(),
-            schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
-            schema_data: schema.map(|s| s.data.clone()).unwrap_or_default(),
-            message_encoding: info.message_encoding.clone(),
-        });
-    }
-    if channels.is_empty() {
-        let why = if c.format == Format::Csv {
-            format!("--format csv writes {SCHEMA_PROBES} channels and none is selected")
-        } else if !withheld.is_empty() && (!opts.topics.is_empty() || infos.len() == withheld.len())
-        {
-            format!(
-                "only ground truth ({}) is selected; --include-truth sends it",
-                withheld.join(", ")
-            )
-        } else {
-            "the topic options select none of them".into()
-        };
-        return Err(Error::Parse {
-            context: rec.path().display().to_string(),
-            message: format!("nothing to replay: {why} (its topics: {})", listing()),
-        });
-    }
-    if c.format == Format::Csv && channels.len() > 1 {
-        return Err(Error::Parse {
-            context: "--format csv".into(),
-            message: format!(
-                "writes one probe topic and {} are selected ({}): choose one with --topics",
-                channels.len(),
-                channels
-                    .iter()
-                    .map(|c| c.topic.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        });
-    }
-
-    let length_s = rec.duration_s();
-    let offset = check_range(
-        "--start-offset",
-        opts.start_offset_s,
-        0.0,
-        length_s,
-        "s (the length of the recording)",
-    )?;
-    let window_start = rec
-        .start_ns()
-        .saturating_add(crate::record::proto::ns_from_s(offset));
-    let window_end = opts.duration_s.map_or(u64::MAX, |d| {
-        window_start.saturating_add(crate::record::proto::ns_from_s(d))
-    });
-
-    let by_topic: HashMap<String, usize> = channels
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.topic.clone(), i))
-        .collect();
-    let mut p = Plan {
-        channels,
-        by_topic,
-        withheld,
-        window_start,
-        window_end,
-        lag: 0,
-        messages: 0,
-        first_ns: u64::MAX,
-        last_ns: 0,
-        max_message: 0,
-    };
-    // The first pass: every chunk is read (and its CRC checked), so a
-    // damaged file fails here, before anything is sent.
-    let mut max_seen: Option<u64> = None;
-    for m in rec.messages() {
-        let m = m?;
-        if !p.by_topic.contains_key(&m.topic) {
-            continue;
-        }
-        let t = m.log_time_ns;
-        if let Some(seen) = max_seen {
-            p.lag = p.lag.max(seen.saturating_sub(t));
-        }
-        max_seen = Some(max_seen.map_or(t, |s| s.max(t)));
-        if t >= window_start && t < window_end {
-            p.messages += 1;
-            p.first_ns = p.first_ns.min(t);
-            p.last_ns = p.last_ns.max(t);
-            p.max_message = p.max_message.max(m.data.len());
-        }
-    }
-    if p.messages == 0 {
-        return Err(Error::Parse {
-            context: rec.path().display().to_string(),
-            message: format!(
-                "nothing to replay: no message of {} has a log time from {:.3} s to {}",
-                p.channels
-                    .iter()
-                    .map(|c| c.topic.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                window_start as f64 * 1e-9,
-                if window_end == u64::MAX {
-                    "the end".to_string()
-                } else {
-                    format!("{:.3} s", window_end as f64 * 1e-9)
-                }
-            ),
-        });
-    }
-    Ok(p)
 }
 
 /// When a pass starts.
@@ -856,10 +708,10 @@ pub fn run_until(opts: &ReplayOptions, notes: &mut dyn Write, stop: &AtomicBool)
         notes,
         opts,
         &format!(
-            "replaying {shown}: {} of {} topics, {} messages, log time {:.3} to {:.3} s, at {rate}{} to {target}",
+            "replaying {shown}: {} of {} topics, {}, log time {:.3} to {:.3} s, at {rate}{} to {target}",
             plan.channels.len(),
             rec.channels().len(),
-            plan.messages,
+            plan.messages_text(),
             plan.first_ns as f64 * 1e-9,
             plan.last_ns as f64 * 1e-9,
             if opts.looping { ", looping" } else { "" },

@@ -60,10 +60,28 @@ pub fn encode(
     buf.extend_from_slice(payload);
 }
 
+/// Refuses a message of `len` bytes of `channel` whose datagram would be
+/// larger than `limit`.
+fn check_size(limit: usize, c: &Channel, len: usize) -> Result<()> {
+    let size = HEADER_LEN + c.topic.len() + c.schema_name.len() + len;
+    if size > limit {
+        return Err(Error::range(
+            "--to udp datagram size",
+            format!("{size} bytes ({} message of {len} bytes)", c.topic),
+            format!(
+                "must be at most {limit} bytes, what one UDP datagram holds: record with a smaller daq.block_size, leave the topic out, or use --to ws"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Sends each message as one datagram to one address.
 pub struct UdpSink {
     socket: UdpSocket,
     dest: SocketAddr,
+    /// Largest datagram payload to `dest`.
+    limit: usize,
     sequence: u32,
     sent: u64,
     bytes: u64,
@@ -77,8 +95,14 @@ pub struct UdpSink {
 impl UdpSink {
     /// A non-blocking socket bound to an ephemeral port of `dest`'s family.
     /// Fails if a channel's topic or schema name does not fit the header, or
-    /// if the largest message (`max_message`) cannot fit one datagram.
-    pub fn new(dest: SocketAddr, channels: &[Channel], max_message: usize) -> Result<UdpSink> {
+    /// if the largest message (`max_message`, when the plan measured it)
+    /// cannot fit one datagram; without it each message is checked as it is
+    /// encoded, with the same error.
+    pub fn new(
+        dest: SocketAddr,
+        channels: &[Channel],
+        max_message: Option<usize>,
+    ) -> Result<UdpSink> {
         let limit = if dest.is_ipv4() {
             MAX_DATAGRAM_V4
         } else {
@@ -93,15 +117,8 @@ impl UdpSink {
                     "each must fit in 65535 bytes",
                 ));
             }
-            let size = HEADER_LEN + c.topic.len() + c.schema_name.len() + max_message;
-            if size > limit {
-                return Err(Error::range(
-                    "--to udp datagram size",
-                    format!("{size} bytes ({} message of {max_message} bytes)", c.topic),
-                    format!(
-                        "must be at most {limit} bytes, what one UDP datagram holds: record with a smaller daq.block_size, leave the topic out, or use --to ws"
-                    ),
-                ));
+            if let Some(max) = max_message {
+                check_size(limit, c, max)?;
             }
         }
         let local: SocketAddr = if dest.is_ipv4() {
@@ -116,6 +133,7 @@ impl UdpSink {
         Ok(UdpSink {
             socket,
             dest,
+            limit,
             sequence: 0,
             sent: 0,
             bytes: 0,
@@ -134,6 +152,7 @@ impl Sink for UdpSink {
         m: &RecordMessage,
         out: &mut Vec<u8>,
     ) -> Result<()> {
+        check_size(self.limit, channel, m.data.len())?;
         encode(out, channel, self.sequence, m.log_time_ns, &m.data);
         // A sequence number per datagram attempted: a gap at the receiver is
         // a datagram lost, here or on the way.
@@ -230,8 +249,12 @@ mod tests {
         rx.set_read_timeout(Some(std::time::Duration::from_secs(5)))
             .unwrap();
         let ch = channel("/rig/revolution");
-        let mut sink =
-            UdpSink::new(rx.local_addr().unwrap(), std::slice::from_ref(&ch), 100).unwrap();
+        let mut sink = UdpSink::new(
+            rx.local_addr().unwrap(),
+            std::slice::from_ref(&ch),
+            Some(100),
+        )
+        .unwrap();
         for k in 0..3u64 {
             let m = RecordMessage {
                 topic: ch.topic.clone(),
@@ -259,11 +282,44 @@ mod tests {
     #[test]
     fn a_message_too_big_for_a_datagram_is_refused_up_front() {
         let dest: SocketAddr = "127.0.0.1:9".parse().unwrap();
-        let err = UdpSink::new(dest, &[channel("/rig/probes")], 70_000)
+        let err = UdpSink::new(dest, &[channel("/rig/probes")], Some(70_000))
             .err()
             .unwrap()
             .to_string();
         assert!(err.contains("must be at most 65507 bytes"), "{err}");
         assert!(err.contains("/rig/probes"), "{err}");
+    }
+
+    #[test]
+    fn without_a_measured_maximum_each_message_is_checked_as_it_is_encoded() {
+        let dest: SocketAddr = "127.0.0.1:9".parse().unwrap();
+        let ch = channel("/rig/probes");
+        let mut sink = UdpSink::new(dest, std::slice::from_ref(&ch), None).unwrap();
+        let m = |len: usize| RecordMessage {
+            topic: ch.topic.clone(),
+            log_time_ns: 0,
+            publish_time_ns: 0,
+            sequence: 0,
+            data: vec![0; len],
+            schema_name: ch.schema_name.clone(),
+        };
+        // The largest payload that fits, then one byte more.
+        let fits = MAX_DATAGRAM_V4 - HEADER_LEN - ch.topic.len() - ch.schema_name.len();
+        let mut d = Vec::new();
+        sink.encode(0, &ch, &m(fits), &mut d).unwrap();
+        assert_eq!(d.len(), MAX_DATAGRAM_V4);
+        let err = sink
+            .encode(0, &ch, &m(fits + 1), &mut Vec::new())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with(&format!(
+                "--to udp datagram size = {} bytes (/rig/probes message of {} bytes)",
+                MAX_DATAGRAM_V4 + 1,
+                fits + 1
+            )),
+            "{err}"
+        );
+        assert!(err.contains("must be at most 65507 bytes"), "{err}");
     }
 }

@@ -84,6 +84,19 @@ pub struct SchemaInfo {
     pub data: Vec<u8>,
 }
 
+/// One chunk as the summary's chunk index describes it: where its record
+/// is and the log times of the first and last message inside (over all
+/// channels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChunkSpan {
+    /// Offset of the chunk record in the file.
+    pub offset: u64,
+    /// Length of the chunk record, its opcode and length prefix included.
+    pub length: u64,
+    pub start_ns: u64,
+    pub end_ns: u64,
+}
+
 /// A message decoded by its schema name.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Decoded {
@@ -338,6 +351,48 @@ impl Recording {
             }
         }
         Ok(walker.collected.unwrap_or_default().into_values().collect())
+    }
+
+    /// The summary's chunk indexes, in file order, if the file is complete
+    /// and its summary indexes every chunk its statistics count (None
+    /// otherwise: the chunks are then known only by reading the file).
+    pub fn chunk_spans(&self) -> Option<Vec<ChunkSpan>> {
+        let s = self.summary.as_ref()?;
+        let stats = s.stats.as_ref()?;
+        if !self.complete || stats.chunk_count as usize != s.chunks.len() {
+            return None;
+        }
+        let mut spans = s.chunks.clone();
+        spans.sort_unstable_by_key(|c| c.offset);
+        Some(spans)
+    }
+
+    /// The messages of the one chunk at `span` (from [`Self::chunk_spans`]),
+    /// its CRC checked first. The span must point at a chunk record inside
+    /// the data section.
+    pub fn chunk_messages(
+        &self,
+        span: &ChunkSpan,
+    ) -> Result<impl Iterator<Item = Result<RecordMessage>> + '_> {
+        let inside = span.offset >= self.data_start
+            && span
+                .offset
+                .checked_add(span.length)
+                .is_some_and(|end| end <= self.data_end);
+        let opcode = File::open(&self.path)
+            .and_then(|mut f| read_at(&mut f, span.offset, 1))
+            .map_err(|e| Error::io(&self.path, e))?;
+        if !inside || span.length < RECORD_HEAD as u64 || opcode.first() != Some(&op::CHUNK) {
+            return Err(self.parse_err(format!(
+                "the summary's chunk index points at bytes {}..+{}, which are not a chunk record inside the data section (bytes {}..{})",
+                span.offset, span.length, self.data_start, self.data_end
+            )));
+        }
+        Ok(Walker::chunk(self, span).filter_map(|item| match item {
+            Ok(Item::Message(m, _)) => Some(Ok(m)),
+            Ok(Item::RecordDone) => None,
+            Err(e) => Some(Err(e)),
+        }))
     }
 
     /// The messages in file order, read chunk by chunk. A decode, framing or

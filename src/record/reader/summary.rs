@@ -1,6 +1,6 @@
 //! The end of a recording: its footer, the data end record before the
-//! summary, and the summary section itself (schemas, channels, statistics
-//! and the metadata and attachment indexes), read without touching the data
+//! summary, and the summary section itself (schemas, channels, statistics,
+//! the chunk indexes and the metadata and attachment indexes), read without touching the data
 //! section.
 //!
 //! The mcap crate's `SummaryReader` is not used for the summary: it neither
@@ -19,7 +19,7 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use super::feed::read_at;
 use super::parse::{op_name, parse};
-use super::{CHUNK_LIMIT, ChannelDef, MAGIC, SchemaInfo};
+use super::{CHUNK_LIMIT, ChannelDef, ChunkSpan, MAGIC, SchemaInfo};
 
 /// Opcode byte and u64 length that precede every record body.
 pub(super) const RECORD_HEAD: usize = 9;
@@ -107,6 +107,8 @@ pub(super) struct Summary {
     pub stats: Option<mcap::records::Statistics>,
     pub metadata_indexes: Vec<mcap::records::MetadataIndex>,
     pub attachment_indexes: Vec<mcap::records::AttachmentIndex>,
+    /// The chunk indexes, in the order the summary lists them.
+    pub chunks: Vec<ChunkSpan>,
 }
 
 /// Reads the summary section (from `start` to the footer at `footer_at`),
@@ -178,7 +180,12 @@ fn parse_section(records: &[u8], start: u64) -> std::result::Result<Summary, Str
         pos += (RECORD_HEAD + body.len()) as u64;
         let wanted = matches!(
             opcode,
-            op::SCHEMA | op::CHANNEL | op::STATISTICS | op::METADATA_INDEX | op::ATTACHMENT_INDEX
+            op::SCHEMA
+                | op::CHANNEL
+                | op::STATISTICS
+                | op::CHUNK_INDEX
+                | op::METADATA_INDEX
+                | op::ATTACHMENT_INDEX
         );
         if !wanted {
             continue;
@@ -218,6 +225,12 @@ fn parse_section(records: &[u8], start: u64) -> std::result::Result<Summary, Str
             Record::Statistics(s) => out.stats = Some(s),
             Record::MetadataIndex(m) => out.metadata_indexes.push(m),
             Record::AttachmentIndex(a) => out.attachment_indexes.push(a),
+            Record::ChunkIndex(c) => out.chunks.push(ChunkSpan {
+                offset: c.chunk_start_offset,
+                length: c.chunk_length,
+                start_ns: c.message_start_time,
+                end_ns: c.message_end_time,
+            }),
             _ => {}
         }
     }

@@ -35,6 +35,9 @@ pub(super) struct Walker<'a> {
     /// Offset of the current (or next) top-level record.
     pub record_at: u64,
     record_index: u64,
+    /// Whether `record_index` counts from the start of the data section
+    /// (false for a walk that starts at a chunk found by its index).
+    numbered: bool,
     /// The chunk being read.
     chunk: Option<LinearReader>,
     schemas: HashMap<u16, String>,
@@ -62,6 +65,7 @@ impl<'a> Walker<'a> {
             open_error,
             record_at: start,
             record_index: u64::from(start > super::MAGIC.len() as u64),
+            numbered: true,
             chunk: None,
             schemas: HashMap::new(),
             channels: rec.known.clone(),
@@ -70,6 +74,15 @@ impl<'a> Walker<'a> {
             cut_off: false,
             collected: None,
         }
+    }
+
+    /// A walk of the one chunk at `span` (see [`Recording::chunk_messages`]):
+    /// its errors name the chunk's byte offset but no record number, which
+    /// only a walk from the start knows.
+    pub(super) fn chunk(rec: &'a Recording, span: &super::ChunkSpan) -> Self {
+        let mut w = Walker::new(rec, span.offset, span.offset.saturating_add(span.length));
+        w.numbered = false;
+        w
     }
 
     fn fail(&mut self, message: String) -> Option<Result<Item>> {
@@ -103,12 +116,12 @@ impl<'a> Walker<'a> {
                     Ok(LinearReadEvent::Record { opcode, data }) => (opcode, data),
                     Err(e) => {
                         let at = self.record_at;
-                        let index = self.record_index;
-                        return self.fail(format!("chunk at byte {at} (record #{index}): {e}"));
+                        let index = Number(self.numbered.then_some(self.record_index));
+                        return self.fail(format!("chunk at byte {at}{index}: {e}"));
                     }
                 };
                 let at = self.record_at;
-                let index = self.record_index;
+                let index = Number(self.numbered.then_some(self.record_index));
                 collect_schema(&mut self.collected, opcode, body);
                 match link(&mut self.schemas, &mut self.channels, opcode, body) {
                     Ok(Some((id, m))) => {
@@ -118,7 +131,7 @@ impl<'a> Walker<'a> {
                     Ok(None) => continue,
                     Err(m) => {
                         return self.fail(format!(
-                            "{} record inside the chunk at byte {at} (record #{index}): {m}",
+                            "{} record inside the chunk at byte {at}{index}: {m}",
                             op_name(opcode)
                         ));
                     }
@@ -126,7 +139,7 @@ impl<'a> Walker<'a> {
             }
 
             let at = self.record_at;
-            let index = self.record_index;
+            let index = Number(self.numbered.then_some(self.record_index));
             let schemas = &mut self.schemas;
             let channels = &mut self.channels;
             let collected = &mut self.collected;
@@ -156,7 +169,7 @@ impl<'a> Walker<'a> {
                         collect_schema(collected, opcode, body);
                         link(schemas, channels, opcode, body).map_err(|m| {
                             Some(format!(
-                                "{} record at byte {at} (record #{index}): {m}",
+                                "{} record at byte {at}{index}: {m}",
                                 op_name(opcode)
                             ))
                         })
@@ -181,16 +194,30 @@ impl<'a> Walker<'a> {
                 Err(FeedError::CutOff { present }) => {
                     self.cut_off = true;
                     let what = self.rec.describe_cut(at, present);
-                    return self.fail(format!("{what} (record #{index})"));
+                    return self.fail(format!("{what}{index}"));
                 }
                 Err(FeedError::Io(e)) => {
                     self.done = true;
                     return Some(Err(Error::io(&self.rec.path, e)));
                 }
                 Err(FeedError::Mcap(e)) => {
-                    return self.fail(format!("record at byte {at} (record #{index}): {e}"));
+                    return self.fail(format!("record at byte {at}{index}: {e}"));
                 }
             }
+        }
+    }
+}
+
+/// Formats as " (record #N)", or as nothing when N is not known; taken for
+/// every record, so it does not allocate until an error shows it.
+#[derive(Clone, Copy)]
+struct Number(Option<u64>);
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(n) => write!(f, " (record #{n})"),
+            None => Ok(()),
         }
     }
 }
