@@ -634,3 +634,64 @@ fn a_declared_length_beyond_the_data_is_cut_off_before_it_is_read() {
     assert_eq!(rec.data_end, third as u64);
     assert_eq!(all_messages(&rec).len() as u64, rec.message_count());
 }
+
+#[test]
+fn chunk_spans_index_every_chunk_and_read_the_same_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    testutil::write_sample(&path, 3000).unwrap();
+    let data = std::fs::read(&path).unwrap();
+    let rec = Recording::open(&path).unwrap();
+    let spans = rec.chunk_spans().unwrap();
+    // The chunk records found by framing the file, against the index.
+    let mut framed = Vec::new();
+    let mut pos = MAGIC.len();
+    while pos + MAGIC.len() < data.len() {
+        let (op, _, next) = frame(&data, pos, data.len()).unwrap();
+        if op == op::CHUNK {
+            framed.push((pos as u64, (next - pos) as u64));
+        }
+        pos = next;
+    }
+    assert!(framed.len() >= 3);
+    assert_eq!(
+        spans
+            .iter()
+            .map(|s| (s.offset, s.length))
+            .collect::<Vec<_>>(),
+        framed
+    );
+    let mut by_chunk = Vec::new();
+    for s in &spans {
+        let ms: Vec<_> = rec.chunk_messages(s).unwrap().map(Result::unwrap).collect();
+        let (lo, hi) = ms.iter().fold((u64::MAX, 0), |(lo, hi), m| {
+            (lo.min(m.log_time_ns), hi.max(m.log_time_ns))
+        });
+        assert_eq!((lo, hi), (s.start_ns, s.end_ns));
+        by_chunk.extend(ms);
+    }
+    assert_eq!(by_chunk, all_messages(&rec));
+    // A span that is not a chunk record is refused, naming the bytes.
+    let wrong = ChunkSpan {
+        offset: MAGIC.len() as u64,
+        ..spans[0]
+    };
+    let e = rec.chunk_messages(&wrong).err().unwrap().to_string();
+    assert!(e.contains(&format!("bytes {}..+", MAGIC.len())), "{e}");
+    // A damaged chunk fails its CRC and names its offset, with no record
+    // number (a walk from its index does not know it).
+    let mut bad = data.clone();
+    let s = spans[1];
+    bad[(s.offset + s.length / 2) as usize] ^= 0x55;
+    let bad_path = dir.path().join("bad.mcap");
+    std::fs::write(&bad_path, &bad).unwrap();
+    let rec = Recording::open(&bad_path).unwrap();
+    let e = rec
+        .chunk_messages(&s)
+        .unwrap()
+        .find_map(Result::err)
+        .unwrap();
+    assert!(matches!(e, Error::Damaged { .. }), "{e:?}");
+    let e = e.to_string();
+    assert!(e.contains(&format!("chunk at byte {}:", s.offset)), "{e}");
+}
