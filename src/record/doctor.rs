@@ -24,7 +24,7 @@ use mcap::records::{self, Record, op};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::Serialize;
 
-use super::reader::CHUNK_LIMIT;
+use super::reader::chunk_reader;
 use crate::error::{Error, Result};
 
 /// Problems kept per [`Check`]; the rest are counted in
@@ -488,14 +488,11 @@ impl<'a> Doctor<'a> {
     fn chunk(&mut self, header: records::ChunkHeader, at: u64, length: u64) {
         let bytes: &'a [u8] = self.bytes;
         let record = &bytes[at as usize..(at + length) as usize];
-        let mut reader = LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_skip_start_magic(true)
-                .with_skip_end_magic(true)
-                .with_prevalidate_chunk_crcs(true)
-                .with_record_length_limit(CHUNK_LIMIT),
-        );
-        let mut input = record;
+        // The whole chunk record is handed over at once; `input` is what is
+        // left to feed (nothing, unless the reader asks past the chunk).
+        // After the opcode and the length (9 bytes, as in `walk`).
+        let mut reader = chunk_reader(&record[9..]);
+        let mut input: &[u8] = &[];
         let mut inner_offset = 0u64;
         let mut open = OpenChunk {
             offset: at,

@@ -47,6 +47,7 @@ use crate::error::{Error, Result};
 use feed::{Feed, FeedError, read_at};
 use parse::{op_name, parse};
 use summary::RECORD_HEAD;
+pub(crate) use walk::chunk_reader;
 use walk::{Item, Walker};
 
 /// Largest compressed or uncompressed chunk, and largest record inside a
@@ -388,21 +389,13 @@ impl Recording {
                 span.offset, span.length, self.data_start, self.data_end
             )));
         }
-        Ok(Walker::chunk(self, span).filter_map(|item| match item {
-            Ok(Item::Message(m, _)) => Some(Ok(m)),
-            Ok(Item::RecordDone) => None,
-            Err(e) => Some(Err(e)),
-        }))
+        Ok(only_messages(Walker::chunk(self, span)))
     }
 
     /// The messages in file order, read chunk by chunk. A decode, framing or
     /// read error is an `Err` item and ends the iteration.
     pub fn messages(&self) -> impl Iterator<Item = Result<RecordMessage>> + '_ {
-        Walker::new(self, self.data_start, self.data_end).filter_map(|item| match item {
-            Ok(Item::Message(m, _)) => Some(Ok(m)),
-            Ok(Item::RecordDone) => None,
-            Err(e) => Some(Err(e)),
-        })
+        only_messages(Walker::new(self, self.data_start, self.data_end))
     }
 
     fn load(path: &Path, allow_prefix: bool) -> Result<Recording> {
@@ -801,3 +794,14 @@ fn schema_name_of(schemas: &HashMap<u16, String>, id: u16) -> Option<String> {
 
 #[cfg(test)]
 mod tests;
+
+/// The messages of a walk, and its errors (which end it).
+fn only_messages<'a>(
+    walker: impl Iterator<Item = Result<Item>> + 'a,
+) -> impl Iterator<Item = Result<RecordMessage>> + 'a {
+    walker.filter_map(|item| match item {
+        Ok(Item::Message(m, _)) => Some(Ok(m)),
+        Ok(Item::RecordDone) => None,
+        Err(e) => Some(Err(e)),
+    })
+}

@@ -144,36 +144,20 @@ impl<'a> Walker<'a> {
             let channels = &mut self.channels;
             let collected = &mut self.collected;
             let chunk = &mut self.chunk;
-            let next = feed.next_with(|opcode, body| {
-                match opcode {
-                    op::CHUNK => {
-                        let mut reader = LinearReader::new_with_options(
-                            LinearReaderOptions::default()
-                                .with_skip_start_magic(true)
-                                .with_skip_end_magic(true)
-                                .with_prevalidate_chunk_crcs(true)
-                                .with_record_length_limit(CHUNK_LIMIT),
-                        );
-                        // The chunk record again, head and body, for the
-                        // reader that decompresses it.
-                        let buf = reader.insert(RECORD_HEAD + body.len());
-                        buf[0] = op::CHUNK;
-                        buf[1..RECORD_HEAD].copy_from_slice(&(body.len() as u64).to_le_bytes());
-                        buf[RECORD_HEAD..].copy_from_slice(body);
-                        reader.notify_read(RECORD_HEAD + body.len());
-                        *chunk = Some(reader);
-                        Ok(None)
-                    }
-                    op::DATA_END | op::FOOTER => Err(None),
-                    _ => {
-                        collect_schema(collected, opcode, body);
-                        link(schemas, channels, opcode, body).map_err(|m| {
-                            Some(format!(
-                                "{} record at byte {at}{index}: {m}",
-                                op_name(opcode)
-                            ))
-                        })
-                    }
+            let next = feed.next_with(|opcode, body| match opcode {
+                op::CHUNK => {
+                    *chunk = Some(chunk_reader(body));
+                    Ok(None)
+                }
+                op::DATA_END | op::FOOTER => Err(None),
+                _ => {
+                    collect_schema(collected, opcode, body);
+                    link(schemas, channels, opcode, body).map_err(|m| {
+                        Some(format!(
+                            "{} record at byte {at}{index}: {m}",
+                            op_name(opcode)
+                        ))
+                    })
                 }
             });
             match next {
@@ -321,4 +305,26 @@ fn link(
         }
         _ => Ok(None),
     }
+}
+
+/// A reader of one chunk's records, given the chunk record's body: it checks
+/// the chunk's CRC before it hands out any record inside, and refuses a
+/// record longer than [`CHUNK_LIMIT`]. The reader and the doctor both read
+/// chunks through it.
+pub(crate) fn chunk_reader(body: &[u8]) -> LinearReader {
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(CHUNK_LIMIT),
+    );
+    // The chunk record again, head and body, for the reader that
+    // decompresses it.
+    let buf = reader.insert(RECORD_HEAD + body.len());
+    buf[0] = op::CHUNK;
+    buf[1..RECORD_HEAD].copy_from_slice(&(body.len() as u64).to_le_bytes());
+    buf[RECORD_HEAD..].copy_from_slice(body);
+    reader.notify_read(RECORD_HEAD + body.len());
+    reader
 }
