@@ -33,6 +33,24 @@ pub enum Error {
     /// A TOML document that does not parse or does not match the schema.
     #[error("{context}: {message}")]
     Parse { context: String, message: String },
+    /// A document (scenario, sweep, rig file, `--set` value) that does not
+    /// parse as TOML or does not match its schema: `document` names it (a
+    /// path, a table, a `--set` pair).
+    #[error("{document}: {message}")]
+    Toml { document: String, message: String },
+    /// A value written in a form that cannot be read: a `key=value` pair
+    /// without `=`, an address without a port, a pattern that does not
+    /// compile. `input` names the value as it was given.
+    #[error("{input}: {message}")]
+    Syntax { input: String, message: String },
+    /// Settings that cannot be used together (a CSV replay to a WebSocket,
+    /// a wait for a subscriber without a server): `settings` names them.
+    #[error("{settings}: {message}")]
+    Conflict { settings: String, message: String },
+    /// An intact recording that lacks what the command needs (a topic, a
+    /// schema, keyphasor pulses, enough revolutions).
+    #[error("{path}: {problem}")]
+    Unsuitable { path: String, problem: String },
     /// A file could not be read or written. The cause is part of the
     /// message and not a `source()` (see the module documentation).
     #[error("{path}: {cause}")]
@@ -92,6 +110,42 @@ impl Error {
             field: field.to_string(),
             value: value.to_string(),
             allowed: allowed.join(", "),
+        }
+    }
+
+    /// The same error with its field named as the caller's input names it.
+    /// The library names a field in its own terms (the Rust field or
+    /// parameter, `depth_pct`, `rate`); an edge that took the value from a
+    /// flag or a table key gives `(library name, its own name)` pairs, for
+    /// example `[("depth_pct", "--depth-pct")]`. Fields not listed, and
+    /// variants without a field, are left as they are.
+    pub fn renamed(self, names: &[(&str, &str)]) -> Self {
+        let rename = |field: String| {
+            names
+                .iter()
+                .find(|(own, _)| *own == field)
+                .map_or(field, |(_, theirs)| (*theirs).to_string())
+        };
+        match self {
+            Error::OutOfRange {
+                field,
+                value,
+                allowed,
+            } => Error::OutOfRange {
+                field: rename(field),
+                value,
+                allowed,
+            },
+            Error::UnknownName {
+                field,
+                value,
+                allowed,
+            } => Error::UnknownName {
+                field: rename(field),
+                value,
+                allowed,
+            },
+            other => other,
         }
     }
 
@@ -163,6 +217,24 @@ mod tests {
         assert_eq!(
             shown,
             "nonexist.toml: No such file or directory (os error 2)"
+        );
+    }
+
+    #[test]
+    fn an_edge_renames_the_fields_it_gave() {
+        let e = Error::range("depth_pct", 75, "must be between 0 and 50 %");
+        let e = e.renamed(&[
+            ("location_mm", "--location-mm"),
+            ("depth_pct", "--depth-pct"),
+        ]);
+        assert_eq!(
+            e.to_string(),
+            "--depth-pct = 75 is out of range: must be between 0 and 50 %"
+        );
+        let other = Error::range("rate", 0, "must be positive");
+        assert_eq!(
+            other.renamed(&[("depth_pct", "--depth-pct")]).to_string(),
+            "rate = 0 is out of range: must be positive"
         );
     }
 

@@ -66,6 +66,10 @@ impl Status {
             Error::OutOfRange { .. }
             | Error::UnknownName { .. }
             | Error::Parse { .. }
+            | Error::Toml { .. }
+            | Error::Syntax { .. }
+            | Error::Conflict { .. }
+            | Error::Unsuitable { .. }
             | Error::Io { .. }
             | Error::OutputExists { .. }
             | Error::RigMismatch { .. }

@@ -41,7 +41,17 @@ use crate::quadrature::{gl16, gl24};
 pub const S_CAP: f64 = 0.9;
 
 /// Which c45 (and c44) convention to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum C45Convention {
     /// The integral over the whole crack: c45 = 0 (default).

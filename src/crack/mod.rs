@@ -24,7 +24,7 @@ pub use section::{NotchedSection, notched_section};
 pub const MAX_DEPTH_PCT: f64 = 60.0;
 
 /// Which crack model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum CrackModel {
     None,
