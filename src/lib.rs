@@ -33,7 +33,8 @@ pub mod error;
 pub mod faults;
 pub mod figures;
 pub mod maps;
-pub mod plot;
+/// The charts, from the `crackrig-plot` workspace crate (crates/plot).
+pub use crackrig_plot as plot;
 pub mod quadrature;
 pub mod record;
 pub mod replay;

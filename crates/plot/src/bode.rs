@@ -396,7 +396,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::style::testutil::{assert_figure, temp_dir};
+    use crate::style::testutil::{assert_figure, temp_dir};
 
     /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
     /// without phase.
@@ -404,7 +404,7 @@ mod tests {
         let speeds: Vec<f64> = (0..=500).map(|k| 45.0 + 0.05 * k as f64).collect();
         let res = |f: f64| {
             let r = 2.0 * f / 108.0;
-            let h = nalgebra::Complex::new(1.0 - r * r, 0.01 * r).inv() * 1e-4;
+            let h = num_complex::Complex::new(1.0 - r * r, 0.01 * r).inv() * 1e-4;
             (h.norm(), (-h.arg().to_degrees()).rem_euclid(360.0))
         };
         BodeChart {

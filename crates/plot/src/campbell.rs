@@ -378,7 +378,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::style::testutil::{assert_figure, temp_dir};
+    use crate::style::testutil::{assert_figure, temp_dir};
 
     /// Gyroscopic overhung disc: each mode splits into a rising forward and a
     /// falling backward branch, f = sqrt(f0² + (g n/2)²) ± g n/2. The first

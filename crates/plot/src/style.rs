@@ -49,7 +49,7 @@ pub(crate) const LEGEND_PX: f64 = 15.0;
 pub(crate) const NOTE_PX: f64 = 15.0;
 
 // Embedded so that CI machines without system fonts still render text.
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
 
 pub(crate) const GREY: RGBColor = RGBColor(100, 100, 100);
 const GRID_MAJOR: RGBColor = RGBColor(222, 222, 222);

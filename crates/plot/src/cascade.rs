@@ -328,7 +328,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::style::testutil::{assert_figure, temp_dir};
+    use crate::style::testutil::{assert_figure, temp_dir};
 
     pub(crate) fn chart() -> CascadeChart {
         let columns: Vec<f64> = (0..=1000).map(|c| -5.0 + 0.01 * c as f64).collect();

@@ -269,7 +269,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::style::testutil::{assert_figure, temp_dir};
+    use crate::style::testutil::{assert_figure, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {

@@ -403,7 +403,7 @@ fn place<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::style::testutil::{assert_figure, temp_dir};
+    use crate::style::testutil::{assert_figure, temp_dir};
 
     /// First bending frequency falling with crack depth, as in paper Fig. 6.
     fn fig6() -> LineChart {

@@ -311,7 +311,7 @@ fn ring_label(v: f64, step: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::style::testutil::{assert_figure, temp_dir};
+    use crate::style::testutil::{assert_figure, temp_dir};
 
     fn chart() -> PolarChart {
         // A single-mode resonance: a circle through the origin.
@@ -319,7 +319,7 @@ mod tests {
             .map(|k| {
                 let f = 50.0 + 0.02 * k as f64;
                 let r = f / 54.0;
-                let h = nalgebra::Complex::new(1.0 - r * r, 0.02 * r).inv() * 60.0;
+                let h = num_complex::Complex::new(1.0 - r * r, 0.02 * r).inv() * 60.0;
                 (f, h.norm(), (-h.arg().to_degrees()).rem_euclid(360.0))
             })
             .collect();
