@@ -11,13 +11,14 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::SeriesStyle;
-use super::panel::{self, Map, Panel, Ticks};
-use super::style::{
-    self, Axis, Canvas, DrawResult, Figure, Format, GREY, Glyph, LegendEntry, NOTE_PX, Occupancy,
-    Rect, u,
-};
+use crate::PlotError;
+use crate::SeriesStyle;
+use crate::axis::{Axis, extent};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
+use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
+use crate::place::{Occupancy, Rect};
+use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
 
 /// One order's curve: (speed [Hz], amplitude, phase [deg]) per point.
 /// NaN amplitude breaks the line; NaN phase leaves the point out of the
@@ -30,12 +31,12 @@ pub struct BodeSeries {
     /// Palette index, so that related series can share a colour; `None`
     /// draws a grey reference curve (a noise level).
     pub colour: Option<usize>,
-    /// Line width in figure pixels (default [`style::LINE_W`]).
+    /// Line width in figure pixels (default [`LINE_W`]).
     pub width: Option<f64>,
 }
 
 fn colour_of(s: &BodeSeries) -> RGBColor {
-    s.colour.map_or(GREY, style::series_colour)
+    s.colour.map_or(GREY, series_colour)
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -58,14 +59,14 @@ pub struct BodeChart {
 pub fn bode_chart(path: &Path, chart: &BodeChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 struct Prepared<'c> {
     chart: &'c BodeChart,
-    x: Ticks,
-    amp: Ticks,
-    phase: Ticks,
+    x: Axis,
+    amp: Axis,
+    phase: Axis,
     /// Per series, unbroken runs in plotted units: amplitude and phase.
     amp_runs: Vec<Vec<Vec<(f64, f64)>>>,
     phase_runs: Vec<Vec<Vec<(f64, f64)>>>,
@@ -114,20 +115,20 @@ impl<'c> Prepared<'c> {
                 .filter(|p| p.0.is_finite() && ok(p.1))
         };
         let (Some((x_lo, x_hi)), Some((a_lo, a_hi))) = (
-            style::extent(pts().map(|p| p.0)),
-            style::extent(pts().map(|p| shown(p.1))),
+            extent(pts().map(|p| p.0)),
+            extent(pts().map(|p| shown(p.1))),
         ) else {
             return Err(PlotError::Empty("no Bode series has a finite point".into()));
         };
         let xs = chart.vlines.iter().map(|v| v.0).filter(|v| v.is_finite());
         let (x_lo, x_hi) = xs.fold((x_lo, x_hi), |(a, b), v| (a.min(v), b.max(v)));
-        let x = Ticks::of(&Axis::tight(x_lo, x_hi, 10));
+        let x = Axis::tight(x_lo, x_hi, 10);
         let amp_axis = if log {
             Axis::log(a_lo.max(f64::MIN_POSITIVE), a_hi)
         } else {
             Axis::padded(a_lo.min(0.0), a_hi, 6)
         };
-        let amp = Ticks::of(&amp_axis);
+        let amp = amp_axis;
         let amp_runs = chart
             .series
             .iter()
@@ -162,7 +163,7 @@ impl<'c> Prepared<'c> {
             chart,
             x,
             amp,
-            phase: Ticks::degrees(0.0, 360.0),
+            phase: Axis::degrees(0.0, 360.0),
             amp_runs,
             phase_runs,
         })
@@ -185,13 +186,13 @@ impl<'c> Prepared<'c> {
                         dashed: true,
                     },
                     SeriesStyle::Points => Glyph::Marker {
-                        shape: style::Shape::Circle,
+                        shape: Shape::Circle,
                         colour,
                         size: 3.0,
                     },
                     SeriesStyle::LinePoints => Glyph::LineMarker {
                         colour,
-                        shape: style::Shape::Circle,
+                        shape: Shape::Circle,
                     },
                 };
                 LegendEntry {
@@ -205,23 +206,21 @@ impl<'c> Prepared<'c> {
     fn draw_series<DB: DrawingBackend>(
         &self,
         canvas: &Canvas<'_, DB>,
-        map: &Map,
+        map: &PixelMap,
         runs: &[Vec<Vec<(f64, f64)>>],
     ) -> DrawResult<DB> {
         // Last series first, so that the first in the legend lies on top.
         for (s, runs) in self.chart.series.iter().zip(runs).rev() {
             let colour = colour_of(s);
-            let width = s.width.unwrap_or(style::LINE_W);
+            let width = s.width.unwrap_or(LINE_W);
             for run in runs {
                 let px: Vec<(f64, f64)> = run.iter().map(|p| map.px(*p)).collect();
-                let px = panel::thin(&px);
+                let px = thin(&px);
                 match s.style {
                     SeriesStyle::Solid | SeriesStyle::LinePoints => {
-                        panel::polyline(canvas, &px, &map.area, colour, width, false)?
+                        polyline(canvas, &px, &map.area, colour, width, false)?
                     }
-                    SeriesStyle::Dashed => {
-                        panel::polyline(canvas, &px, &map.area, colour, width, true)?
-                    }
+                    SeriesStyle::Dashed => polyline(canvas, &px, &map.area, colour, width, true)?,
                     SeriesStyle::Points => {}
                 }
                 if matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints) || px.len() == 1
@@ -230,7 +229,7 @@ impl<'c> Prepared<'c> {
                     for &p in &px {
                         let far = last.is_none_or(|q| (p.0 - q.0).hypot(p.1 - q.1) >= u(6.0));
                         if far && map.area.contains(p) {
-                            canvas.marker(p, style::Shape::Circle, colour, 3.0)?;
+                            canvas.marker(p, Shape::Circle, colour, 3.0)?;
                             last = Some(p);
                         }
                     }
@@ -247,14 +246,14 @@ impl Figure for Prepared<'_> {
         let h = root.dim_in_pixel().1;
         let entries = self.entries();
         let (lw, lh) = canvas.legend_size(&entries);
-        let title_h = panel::title_height(canvas, &self.chart.title);
+        let title_h = title_height(canvas, &self.chart.title);
         let note_h = if self.chart.note.is_empty() {
             0.0
         } else {
             canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
         };
         let head = title_h + note_h;
-        let y_area = panel::y_area(canvas, &self.amp).max(panel::y_area(canvas, &self.phase));
+        let y_area = y_area(canvas, &self.amp).max(y_area(canvas, &self.phase));
         let split = head + 0.58 * (h as f64 - head);
         let (top, bottom) = root.split_vertically(split.round() as i32);
 
@@ -287,14 +286,14 @@ impl Figure for Prepared<'_> {
         };
         let (upper, _) = layout(0.0);
         let probe = upper.build(&top)?;
-        let map = Map::of(&probe, &self.x, &self.amp);
+        let map = PixelMap::of(&probe);
         drop(probe);
         let mut occ = Occupancy::default();
         for run in self.amp_runs.iter().flatten() {
             let px: Vec<_> = run.iter().map(|p| map.px(*p)).collect();
-            occ.add_path(&panel::thin(&px), 1.0);
+            occ.add_path(&thin(&px), 1.0);
         }
-        let cands = style::legend_candidates(&map.area, lw, lh);
+        let cands = legend_candidates(&map.area, lw, lh);
         let inside = match occ.best(&cands, &map.area, u(4.0)) {
             Some((i, c)) if c < 0.5 => Some(cands[i]),
             _ => None,
@@ -306,15 +305,15 @@ impl Figure for Prepared<'_> {
         };
         let (upper, lower) = layout(margin_right);
         let mut chart = upper.build(&top)?;
-        let amap = Map::of(&chart, &self.x, &self.amp);
+        let amap = PixelMap::of(&chart);
         upper.decorate(&mut chart, true)?;
         drop(chart);
         let mut chart = lower.build(&bottom)?;
-        let pmap = Map::of(&chart, &self.x, &self.phase);
+        let pmap = PixelMap::of(&chart);
         lower.decorate(&mut chart, true)?;
         drop(chart);
 
-        panel::title(canvas, &self.chart.title, &amap.area, 0.0)?;
+        title(canvas, &self.chart.title, &amap.area, 0.0)?;
         if !self.chart.note.is_empty() {
             // Centred over the plot area if it fits there, else over the figure.
             let tw = canvas.text_size(&self.chart.note, NOTE_PX).0;
@@ -349,7 +348,7 @@ impl Figure for Prepared<'_> {
                 canvas.dashed(
                     &[(a, m.area.y0), (a, m.area.y1)],
                     (8.0, 5.0),
-                    GREY.stroke_width(style::stroke(1.0)),
+                    GREY.stroke_width(stroke(1.0)),
                 )?;
             }
             if text.is_empty() {
@@ -396,7 +395,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
     /// without phase.
@@ -456,7 +455,7 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("bode");
         for ext in ["png", "svg"] {
-            let path = dir.join(format!("bode.{ext}"));
+            let path = dir.path().join(format!("bode.{ext}"));
             bode_chart(&path, &chart()).unwrap();
             assert_figure(&path);
         }
@@ -464,7 +463,7 @@ mod tests {
         one.series.truncate(1);
         one.series[0].points.truncate(1);
         one.series[0].style = SeriesStyle::Points;
-        bode_chart(&dir.join("one.png"), &one).unwrap();
+        bode_chart(&dir.path().join("one.png"), &one).unwrap();
     }
 
     #[test]

@@ -7,11 +7,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::style::{
-    self, Axis, Canvas, DrawResult, Figure, Format, Frame, GREY, Glyph, LegendEntry, NOTE_PX,
-    Occupancy, PixelMap, Rect, u,
-};
+use crate::PlotError;
+use crate::axis::{Axis, extent};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
+use crate::panel::{Frame, PixelMap};
+use crate::place::{Occupancy, Rect};
+use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
 
 /// Direction of whirl of a branch relative to the shaft rotation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -43,7 +45,7 @@ pub struct CampbellChart {
 pub fn campbell_chart(path: &Path, chart: &CampbellChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(path, chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 struct Prepared<'c> {
@@ -58,7 +60,7 @@ impl<'c> Prepared<'c> {
     fn new(path: &Path, chart: &'c CampbellChart) -> Result<Self, PlotError> {
         for b in &chart.branches {
             if b.freqs_hz.len() != chart.speeds_hz.len() {
-                return Err(style::draw_error(
+                return Err(draw_error(
                     path,
                     format!(
                         "branch {:?} has {} frequencies for {} speeds",
@@ -86,10 +88,9 @@ impl<'c> Prepared<'c> {
             })
             .collect();
         let pts = || runs.iter().flatten().flatten();
-        let (Some((n_lo, n_hi)), Some((f_lo, f_hi))) = (
-            style::extent(pts().map(|p| p.0)),
-            style::extent(pts().map(|p| p.1)),
-        ) else {
+        let (Some((n_lo, n_hi)), Some((f_lo, f_hi))) =
+            (extent(pts().map(|p| p.0)), extent(pts().map(|p| p.1)))
+        else {
             return Err(PlotError::Empty(
                 "no branch has a finite frequency at a finite speed".into(),
             ));
@@ -134,7 +135,7 @@ impl<'c> Prepared<'c> {
                     b.label.clone()
                 },
                 glyph: Glyph::Line {
-                    colour: style::series_colour(i),
+                    colour: series_colour(i),
                     dashed: b.whirl == Whirl::Backward,
                 },
             })
@@ -193,9 +194,9 @@ impl Figure for Prepared<'_> {
 
         // Legend inside if a corner is free of curves, otherwise beside the plot.
         let chart = self.frame(0.0).build(canvas)?;
-        let map = PixelMap::of(&chart, &self.x, &self.y);
+        let map = PixelMap::of(&chart);
         drop(chart);
-        let cands = style::legend_candidates(&map.area, lw, lh);
+        let cands = legend_candidates(&map.area, lw, lh);
         let inside = match self.occupancy(&map).best(&cands, &map.area, u(4.0)) {
             Some((i, c)) if c < 0.5 => Some(cands[i]),
             _ => None,
@@ -208,7 +209,7 @@ impl Figure for Prepared<'_> {
 
         let frame = self.frame(margin_right);
         let mut chart = frame.build(canvas)?;
-        let map = PixelMap::of(&chart, &self.x, &self.y);
+        let map = PixelMap::of(&chart);
         frame.decorate(canvas, &mut chart, &map, true)?;
         drop(chart);
         let legend = inside.unwrap_or(Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh));
@@ -224,22 +225,22 @@ impl Figure for Prepared<'_> {
                 continue;
             };
             let (pa, pb) = (map.px(a), map.px(b));
-            canvas.path(&[pa, pb], GREY.stroke_width(style::stroke(1.0)))?;
+            canvas.path(&[pa, pb], GREY.stroke_width(stroke(1.0)))?;
             self.label_excitation(canvas, &map, (pa, pb), name, &mut occ)?;
         }
 
         for (i, (b, runs)) in self.chart.branches.iter().zip(&self.runs).enumerate() {
-            let colour = style::series_colour(i);
-            let line = colour.stroke_width(style::stroke(style::LINE_W));
+            let colour = series_colour(i);
+            let line = colour.stroke_width(stroke(LINE_W));
             for run in runs {
                 let px: Vec<(f64, f64)> = run.iter().map(|p| map.px(*p)).collect();
                 match b.whirl {
                     Whirl::Forward => canvas.path(&px, line)?,
-                    Whirl::Backward => canvas.dashed(&px, style::DASH, line)?,
+                    Whirl::Backward => canvas.dashed(&px, DASH, line)?,
                 }
                 // A lone point would otherwise be invisible.
                 if let [p] = px[..] {
-                    canvas.marker(p, style::Shape::Circle, colour, 3.0)?;
+                    canvas.marker(p, Shape::Circle, colour, 3.0)?;
                 }
             }
         }
@@ -309,20 +310,16 @@ impl Prepared<'_> {
         canvas.dashed(
             &[(p.0, p.1 + u(8.0)), foot],
             (3.0, 3.0),
-            BLACK.mix(0.7).stroke_width(style::stroke(1.0)),
+            BLACK.mix(0.7).stroke_width(stroke(1.0)),
         )?;
         let ip = (p.0.round() as i32, p.1.round() as i32);
         canvas
             .root
-            .draw(&Circle::new(ip, style::ui(8.0), WHITE.filled()))?;
+            .draw(&Circle::new(ip, ui(8.0), WHITE.filled()))?;
+        canvas.root.draw(&Circle::new(ip, ui(6.0), RED.filled()))?;
         canvas
             .root
-            .draw(&Circle::new(ip, style::ui(6.0), RED.filled()))?;
-        canvas.root.draw(&Circle::new(
-            ip,
-            style::ui(6.0),
-            BLACK.stroke_width(style::stroke(1.0)),
-        ))?;
+            .draw(&Circle::new(ip, ui(6.0), BLACK.stroke_width(stroke(1.0))))?;
 
         let text = format!("2X resonance n = {n:.2} Hz");
         let (w, h) = canvas.text_size(&text, NOTE_PX);
@@ -358,7 +355,7 @@ impl Prepared<'_> {
                 p.0 + (q.0 - p.0) * u(9.0) / d,
                 p.1 + (q.1 - p.1) * u(9.0) / d,
             );
-            canvas.path(&[s, q], BLACK.stroke_width(style::stroke(1.0)))?;
+            canvas.path(&[s, q], BLACK.stroke_width(stroke(1.0)))?;
         }
         let corners = [
             (r.x0.round() as i32, r.y0.round() as i32),
@@ -367,10 +364,9 @@ impl Prepared<'_> {
         canvas
             .root
             .draw(&Rectangle::new(corners, WHITE.mix(0.92).filled()))?;
-        canvas.root.draw(&Rectangle::new(
-            corners,
-            BLACK.stroke_width(style::stroke(1.0)),
-        ))?;
+        canvas
+            .root
+            .draw(&Rectangle::new(corners, BLACK.stroke_width(stroke(1.0))))?;
         canvas.label(&text, r.centre(), NOTE_PX, HPos::Center, VPos::Center)
     }
 }
@@ -378,7 +374,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     /// Gyroscopic overhung disc: each mode splits into a rising forward and a
     /// falling backward branch, f = sqrt(f0² + (g n/2)²) ± g n/2. The first
@@ -425,12 +421,12 @@ mod tests {
         let dir = temp_dir("campbell");
         let chart = overhung();
         for ext in ["png", "svg"] {
-            let path = dir.join(format!("campbell.{ext}"));
+            let path = dir.path().join(format!("campbell.{ext}"));
             campbell_chart(&path, &chart).unwrap();
             assert_figure(&path);
         }
         // Uppercase extensions are still PNG.
-        campbell_chart(&dir.join("CAMPBELL.PNG"), &chart).unwrap();
+        campbell_chart(&dir.path().join("CAMPBELL.PNG"), &chart).unwrap();
     }
 
     #[test]
@@ -438,14 +434,14 @@ mod tests {
         let dir = temp_dir("campbell-err");
         let chart = overhung();
         assert!(matches!(
-            campbell_chart(&dir.join("c.jpg"), &chart),
+            campbell_chart(&dir.path().join("c.jpg"), &chart),
             Err(PlotError::Extension(e)) if e == "jpg"
         ));
         let mut nan = chart.clone();
         for b in &mut nan.branches {
             b.freqs_hz.iter_mut().for_each(|f| *f = f64::NAN);
         }
-        let path = dir.join("nan.png");
+        let path = dir.path().join("nan.png");
         assert!(matches!(
             campbell_chart(&path, &nan),
             Err(PlotError::Empty(_))

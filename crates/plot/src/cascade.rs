@@ -9,11 +9,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::panel::{self, Map, Panel, Ticks};
-use super::style::{
-    self, AXIS_PX, Axis, Canvas, DrawResult, Figure, Format, GREY, NOTE_PX, Rect, TICK_PX, u, ui,
-};
+use crate::PlotError;
+use crate::axis::Axis;
+use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::colourbar::{ColourBar, Fill};
+use crate::panel::{Panel, PixelMap, title, title_height, y_area};
+use crate::place::Rect;
+use crate::theme::{GREY, NO_VALUE, NOTE_PX, TICK_PX, stroke, u, viridis};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CascadeChart {
@@ -38,7 +40,7 @@ pub struct CascadeChart {
 pub fn cascade_chart(path: &Path, chart: &CascadeChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(path, chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 /// Colour steps per decade.
@@ -46,11 +48,11 @@ const STEPS: f64 = 10.0;
 
 struct Prepared<'c> {
     chart: &'c CascadeChart,
-    x: Ticks,
-    y: Ticks,
+    x: Axis,
+    y: Axis,
     /// log10 of the colour range.
     z: (f64, f64),
-    z_ticks: Ticks,
+    z_ticks: Axis,
     /// Per row (sorted by y): y0, y1 of its band and its index in the chart.
     bands: Vec<(f64, f64, usize)>,
     half_col: f64,
@@ -65,7 +67,7 @@ impl<'c> Prepared<'c> {
             ));
         }
         if let Some((y, r)) = chart.rows.iter().find(|r| r.1.len() != n) {
-            return Err(style::draw_error(
+            return Err(draw_error(
                 path,
                 format!("row at {y} has {} values for {n} columns", r.len()),
             ));
@@ -87,11 +89,11 @@ impl<'c> Prepared<'c> {
         };
         let z = (hi - decades, hi);
         let half_col = 0.5 * (chart.columns[n - 1] - chart.columns[0]) / (n - 1) as f64;
-        let x = Ticks::of(&Axis::exact(
+        let x = Axis::exact(
             chart.columns[0] - half_col,
             chart.columns[n - 1] + half_col,
             10,
-        ));
+        );
         let mut order: Vec<usize> = (0..chart.rows.len())
             .filter(|&i| chart.rows[i].0.is_finite())
             .collect();
@@ -129,8 +131,8 @@ impl<'c> Prepared<'c> {
             })
             .collect();
         let (ylo, yhi) = (bands[0].0, bands[bands.len() - 1].1);
-        let y = Ticks::of(&Axis::exact(ylo, yhi, 8));
-        let z_ticks = Ticks::of(&Axis::log(10f64.powf(z.0), 10f64.powf(z.1)));
+        let y = Axis::exact(ylo, yhi, 8);
+        let z_ticks = Axis::log(10f64.powf(z.0), 10f64.powf(z.1));
         Ok(Prepared {
             chart,
             x,
@@ -153,13 +155,13 @@ impl<'c> Prepared<'c> {
 
     fn colour(&self, level: i32) -> RGBColor {
         let steps = ((self.z.1 - self.z.0) * STEPS).round().max(1.0);
-        panel::viridis((level as f64 + 0.5) / steps)
+        viridis((level as f64 + 0.5) / steps)
     }
 }
 
 impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
-        let title_h = panel::title_height(canvas, &self.chart.title);
+        let title_h = title_height(canvas, &self.chart.title);
         let note_h = if self.chart.note.is_empty() {
             0.0
         } else {
@@ -171,24 +173,23 @@ impl Figure for Prepared<'_> {
             canvas.text_size("2X", NOTE_PX).1 + u(12.0)
         };
         let bar_text = self.z_ticks.max_label_width(canvas);
-        let z_label_h = canvas.text_size(&self.chart.z_label, AXIS_PX).1;
-        let margin_right = u(BAR_GAP + BAR_W + 8.0 + 14.0 + 12.0) + bar_text + z_label_h;
+        let margin_right = ColourBar::margin(canvas, BAR_GAP, bar_text, &self.chart.z_label);
         let p = Panel {
             x_desc: &self.chart.x_label,
             y_desc: &self.chart.y_label,
             x: &self.x,
             y: &self.y,
             x_labels: true,
-            y_area: panel::y_area(canvas, &self.y),
+            y_area: y_area(canvas, &self.y),
             margin_top: title_h + note_h + mark_h,
             margin_right,
             margin_bottom: 0.0,
         };
         let mut chart = p.build(canvas.root)?;
-        let map = Map::of(&chart, &self.x, &self.y);
+        let map = PixelMap::of(&chart);
         p.decorate(&mut chart, false)?;
         drop(chart);
-        panel::title(canvas, &self.chart.title, &map.area, 0.0)?;
+        title(canvas, &self.chart.title, &map.area, 0.0)?;
         if !self.chart.note.is_empty() {
             let cx = (map.area.x0 + map.area.x1) / 2.0;
             canvas.text(
@@ -207,7 +208,7 @@ impl Figure for Prepared<'_> {
                 (area.x0 as i32, area.y0 as i32),
                 (area.x1 as i32, area.y1 as i32),
             ],
-            style::NO_VALUE.filled(),
+            NO_VALUE.filled(),
         ))?;
         let cols = &self.chart.columns;
         let edge = |c: usize| map.px((cols[c] - self.half_col, 0.0)).0.round() as i32;
@@ -249,7 +250,7 @@ impl Figure for Prepared<'_> {
             }
             canvas.path(
                 &[(px, area.y0), (px, area.y0 - u(6.0))],
-                BLACK.stroke_width(style::stroke(1.0)),
+                BLACK.stroke_width(stroke(1.0)),
             )?;
             canvas.label(
                 text,
@@ -263,8 +264,8 @@ impl Figure for Prepared<'_> {
     }
 }
 
+/// Space between the plot area and the colour bar, in figure pixels.
 const BAR_GAP: f64 = 18.0;
-const BAR_W: f64 = 22.0;
 
 impl Prepared<'_> {
     fn colour_bar<DB: DrawingBackend>(
@@ -272,63 +273,40 @@ impl Prepared<'_> {
         canvas: &Canvas<'_, DB>,
         area: &Rect,
     ) -> DrawResult<DB> {
-        let x0 = (area.x1 + u(BAR_GAP)).round() as i32;
-        let x1 = x0 + ui(BAR_W);
-        let (top, bottom) = (area.y0.round() as i32, area.y1.round() as i32 - 1);
-        let height = (bottom - top).max(1) as f64;
-        let steps = ((self.z.1 - self.z.0) * STEPS).round() as i32;
-        for level in 0..steps {
-            let ya = bottom as f64 - (level + 1) as f64 / steps as f64 * height;
-            let yb = bottom as f64 - level as f64 / steps as f64 * height;
-            canvas.root.draw(&Rectangle::new(
-                [(x0, ya.round() as i32), (x1, yb.round() as i32 + 1)],
-                self.colour(level).filled(),
-            ))?;
+        let steps = ((self.z.1 - self.z.0) * STEPS).round().max(0.0) as usize;
+        let colour = |k: usize| self.colour(k as i32);
+        let ticks: Vec<(f64, String)> = self
+            .z_ticks
+            .major
+            .iter()
+            .map(|&v| {
+                (
+                    (v - self.z.0) / (self.z.1 - self.z.0),
+                    self.z_ticks.label(v),
+                )
+            })
+            .filter(|(t, _)| (-1e-9..=1.0 + 1e-9).contains(t))
+            .collect();
+        let text_w = ticks
+            .iter()
+            .map(|(_, text)| canvas.text_size(text, TICK_PX).0)
+            .fold(0.0, f64::max);
+        ColourBar {
+            gap: BAR_GAP,
+            fill: Fill::Steps(steps, &colour),
+            ticks: &ticks,
+            levels: false,
+            label: &self.chart.z_label,
+            text_w,
         }
-        let thin = BLACK.stroke_width(style::stroke(1.0));
-        let (fx0, fx1) = (x0 as f64, x1 as f64);
-        canvas.path(
-            &[
-                (fx0, top as f64),
-                (fx1, top as f64),
-                (fx1, bottom as f64),
-                (fx0, bottom as f64),
-                (fx0, top as f64),
-            ],
-            thin,
-        )?;
-        let mut text_w: f64 = 0.0;
-        for &v in &self.z_ticks.major {
-            let t = (v - self.z.0) / (self.z.1 - self.z.0);
-            if !(-1e-9..=1.0 + 1e-9).contains(&t) {
-                continue;
-            }
-            let y = bottom as f64 - t * height;
-            let text = self.z_ticks.label(v);
-            text_w = text_w.max(canvas.text_size(&text, TICK_PX).0);
-            canvas.path(&[(fx1, y), (fx1 + u(5.0), y)], thin)?;
-            canvas.label(&text, (fx1 + u(8.0), y), TICK_PX, HPos::Left, VPos::Center)?;
-        }
-        if !self.chart.z_label.is_empty() {
-            let h = canvas.text_size(&self.chart.z_label, AXIS_PX).1;
-            let cx = fx1 + u(8.0) + text_w + u(14.0) + h / 2.0;
-            let cy = (top + bottom) as f64 / 2.0;
-            canvas.text(
-                &self.chart.z_label,
-                (cx, cy),
-                canvas
-                    .text_style(AXIS_PX, HPos::Center, VPos::Center)
-                    .transform(FontTransform::Rotate270),
-            )?;
-        }
-        Ok(())
+        .draw(canvas, area)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     pub(crate) fn chart() -> CascadeChart {
         let columns: Vec<f64> = (0..=1000).map(|c| -5.0 + 0.01 * c as f64).collect();
@@ -363,7 +341,7 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("cascade");
         for ext in ["png", "svg"] {
-            let path = dir.join(format!("cascade.{ext}"));
+            let path = dir.path().join(format!("cascade.{ext}"));
             cascade_chart(&path, &chart()).unwrap();
             assert_figure(&path);
             let size = std::fs::metadata(&path).unwrap().len();
@@ -372,11 +350,11 @@ mod tests {
         let mut bad = chart();
         bad.rows[3].1.pop();
         assert!(matches!(
-            cascade_chart(&dir.join("b.png"), &bad),
+            cascade_chart(&dir.path().join("b.png"), &bad),
             Err(PlotError::Draw { .. })
         ));
         assert!(matches!(
-            cascade_chart(&dir.join("e.png"), &CascadeChart::default()),
+            cascade_chart(&dir.path().join("e.png"), &CascadeChart::default()),
             Err(PlotError::Empty(_))
         ));
     }

@@ -8,11 +8,14 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::style::{
-    self, AXIS_PX, Axis, Canvas, DrawResult, Figure, Format, Frame, Glyph, LegendEntry, NO_VALUE,
-    NOTE_PX, Occupancy, PixelMap, Rect, Shape, TICK_PX, u,
-};
+use crate::PlotError;
+use crate::axis::{Axis, extent, format_fixed, format_sci, nice_step};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::colourbar::{ColourBar, Fill};
+use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
+use crate::panel::{Frame, PixelMap};
+use crate::place::{Occupancy, Rect};
+use crate::theme::{AXIS_PX, NO_VALUE, NOTE_PX, TICK_PX, light_viridis, stroke, u};
 
 /// What a marker stands for; each kind has its own shape.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -52,8 +55,8 @@ impl Default for LabelFormat {
 impl LabelFormat {
     fn format(&self, v: f64) -> String {
         match *self {
-            LabelFormat::Fixed(d) => style::format_fixed(v, d),
-            LabelFormat::Sci(d) => style::format_sci(v, d),
+            LabelFormat::Fixed(d) => format_fixed(v, d),
+            LabelFormat::Sci(d) => format_sci(v, d),
         }
     }
 }
@@ -89,7 +92,7 @@ const LOG_RANGE: f64 = 1e-6;
 pub fn contour_chart(path: &Path, chart: &ContourChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(path, chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 /// One unbroken isoline in data coordinates.
@@ -114,7 +117,7 @@ struct Prepared<'c> {
 impl<'c> Prepared<'c> {
     fn new(path: &Path, chart: &'c ContourChart) -> Result<Self, PlotError> {
         let (nx, ny) = (chart.x.len(), chart.y.len());
-        let bad = |m: String| Err(style::draw_error(path, m));
+        let bad = |m: String| Err(draw_error(path, m));
         if chart.z.is_empty() || nx == 0 || ny == 0 {
             return Err(PlotError::Empty("the grid is empty".into()));
         }
@@ -140,11 +143,11 @@ impl<'c> Prepared<'c> {
             .iter()
             .map(|&v| if v.is_finite() { v } else { f64::NAN })
             .collect();
-        let Some((z_lo, z_hi)) = style::extent(z.iter().copied()) else {
+        let Some((z_lo, z_hi)) = extent(z.iter().copied()) else {
             return Err(PlotError::Empty("every z value is NaN".into()));
         };
         let has_gaps = z.iter().any(|v| v.is_nan());
-        let pos_lo = style::extent(z.iter().copied().filter(|&v| v > 0.0)).map(|e| e.0);
+        let pos_lo = extent(z.iter().copied().filter(|&v| v > 0.0)).map(|e| e.0);
         let log_colour = chart.log_levels && pos_lo.is_some();
         let z_range = if log_colour {
             // Numerical noise (1e-17 where physics says 0) would otherwise
@@ -166,7 +169,7 @@ impl<'c> Prepared<'c> {
         levels.dedup();
 
         let lines = isolines(&chart.x, &chart.y, &z, &levels)
-            .map_err(|e| style::draw_error(path, format!("contouring failed: {e}")))?;
+            .map_err(|e| draw_error(path, format!("contouring failed: {e}")))?;
 
         let (x0, x1) = (chart.x[0], chart.x[nx - 1]);
         let top = match &chart.secondary_x {
@@ -235,7 +238,7 @@ impl<'c> Prepared<'c> {
 
     fn colour_of(&self, z: f64) -> RGBColor {
         if z.is_finite() {
-            style::light_viridis(self.colour_t(z))
+            light_viridis(self.colour_t(z))
         } else {
             NO_VALUE
         }
@@ -340,7 +343,7 @@ fn auto_levels(lo: f64, hi: f64, log: bool) -> Vec<f64> {
             .min_by_key(|l| (l.len() as i64 - 12).abs() * 2 + (l.len() > 12) as i64)
             .unwrap_or_default();
     }
-    let step = style::nice_step(hi - lo, 12);
+    let step = nice_step(hi - lo, 12);
     let first = (lo / step).floor() as i64 + 1;
     let last = (hi / step).ceil() as i64 - 1;
     (first..=last)
@@ -470,12 +473,7 @@ impl Figure for Prepared<'_> {
             .iter()
             .map(|(_, t)| canvas.text_size(t, TICK_PX).0)
             .fold(0.0, f64::max);
-        let z_label_h = if self.chart.z_label.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.z_label, AXIS_PX).1
-        };
-        let margin_right = u(BAR_GAP + BAR_W + 8.0 + 14.0 + 12.0) + bar_text_w + z_label_h;
+        let margin_right = ColourBar::margin(canvas, BAR_GAP, bar_text_w, &self.chart.z_label);
         let top_h = match &self.top {
             Some(_) => {
                 canvas.text_size("0", TICK_PX).1
@@ -495,7 +493,7 @@ impl Figure for Prepared<'_> {
             margin_top: top_h,
         };
         let mut chart = frame.build(canvas)?;
-        let map = PixelMap::of(&chart, &self.x, &self.y);
+        let map = PixelMap::of(&chart);
         self.fill(canvas, &map)?;
         frame.decorate(canvas, &mut chart, &map, false)?;
         drop(chart);
@@ -526,7 +524,7 @@ impl Figure for Prepared<'_> {
             for l in &pix {
                 legend_occ.add_path(&l.pts, 0.05);
             }
-            let cands = style::legend_candidates(&map.area, lw, lh);
+            let cands = legend_candidates(&map.area, lw, lh);
             legend_occ
                 .best(&cands, &map.area, u(6.0))
                 .map(|(i, _)| cands[i])
@@ -537,7 +535,7 @@ impl Figure for Prepared<'_> {
         let marker_texts = self.marker_texts(canvas, &map, &mut taken);
         let labels = self.place_labels(canvas, &map, &pix, &mut taken);
 
-        let line_style = BLACK.stroke_width(style::stroke(1.0));
+        let line_style = BLACK.stroke_width(stroke(1.0));
         for (id, line) in pix.iter().enumerate() {
             let gaps: Vec<Rect> = labels
                 .iter()
@@ -593,7 +591,7 @@ fn top_axis<DB: DrawingBackend>(
     label: &str,
 ) -> DrawResult<DB> {
     let y0 = map.area.y0;
-    let tick = BLACK.stroke_width(style::stroke(1.0));
+    let tick = BLACK.stroke_width(stroke(1.0));
     let text_h = canvas.text_size("0", TICK_PX).1;
     for &v in &top.major {
         let x = map.px((v / scale, 0.0)).0;
@@ -621,8 +619,8 @@ fn top_axis<DB: DrawingBackend>(
 
 // Sizes in figure pixels.
 const LABEL_PX: f64 = 14.0;
+/// Space between the plot area and the colour bar, in figure pixels.
 const BAR_GAP: f64 = 22.0;
-const BAR_W: f64 = 22.0;
 
 /// An isoline in canvas pixels: as computed, for drawing, and densely
 /// resampled, for finding label positions.
@@ -954,55 +952,19 @@ impl Prepared<'_> {
         labels: &[(f64, String)],
         text_w: f64,
     ) -> DrawResult<DB> {
-        let a = map.area;
-        let x0 = (a.x1 + u(BAR_GAP)).round() as i32;
-        let x1 = x0 + style::ui(BAR_W);
-        let (top, bottom) = (a.y0.round() as i32, a.y1.round() as i32 - 1);
-        let height = (bottom - top).max(1) as f64;
-        let thin = BLACK.stroke_width(style::stroke(1.0));
-        for py in top..=bottom {
-            let c = style::light_viridis((bottom - py) as f64 / height);
-            canvas
-                .root
-                .draw(&Rectangle::new([(x0, py), (x1, py + 1)], c.filled()))?;
+        let ticks: Vec<(f64, String)> = labels
+            .iter()
+            .map(|(v, text)| (self.colour_t(*v), text.clone()))
+            .collect();
+        ColourBar {
+            gap: BAR_GAP,
+            fill: Fill::Continuous(&light_viridis),
+            ticks: &ticks,
+            levels: true,
+            label: &self.chart.z_label,
+            text_w,
         }
-        let (fx0, fx1) = (x0 as f64, x1 as f64);
-        canvas.path(
-            &[
-                (fx0, top as f64),
-                (fx1, top as f64),
-                (fx1, bottom as f64),
-                (fx0, bottom as f64),
-                (fx0, top as f64),
-            ],
-            thin,
-        )?;
-        let text_h = canvas.text_size("0", TICK_PX).1;
-        let mut last_y = f64::INFINITY;
-        for (v, text) in labels {
-            let y = bottom as f64 - self.colour_t(*v) * height;
-            // Each isoline level appears as a line across the bar.
-            canvas.path(&[(fx0, y), (fx1, y)], thin)?;
-            // Crowded levels: label only those with room, from the bottom up.
-            if last_y - y >= text_h + u(3.0) {
-                canvas.path(&[(fx1, y), (fx1 + u(5.0), y)], thin)?;
-                canvas.label(text, (fx1 + u(8.0), y), TICK_PX, HPos::Left, VPos::Center)?;
-                last_y = y;
-            }
-        }
-        if !self.chart.z_label.is_empty() {
-            let h = canvas.text_size(&self.chart.z_label, AXIS_PX).1;
-            let cx = fx1 + u(8.0) + text_w + u(14.0) + h / 2.0;
-            let cy = (top + bottom) as f64 / 2.0;
-            canvas.text(
-                &self.chart.z_label,
-                (cx, cy),
-                canvas
-                    .text_style(AXIS_PX, HPos::Center, VPos::Center)
-                    .transform(FontTransform::Rotate270),
-            )?;
-        }
-        Ok(())
+        .draw(canvas, &map.area)
     }
 }
 
@@ -1057,7 +1019,7 @@ fn cut(pts: &[(f64, f64)], gaps: &[Rect]) -> Vec<Vec<(f64, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     fn grid() -> (Vec<f64>, Vec<f64>) {
         let loc: Vec<f64> = (0..=100).map(|i| i as f64).collect();
@@ -1144,7 +1106,7 @@ mod tests {
         let dir = temp_dir("contour");
         for (name, chart) in [("freq", frequency_map()), ("amp", amplitude_map())] {
             for ext in ["png", "svg"] {
-                let path = dir.join(format!("contour_{name}.{ext}"));
+                let path = dir.path().join(format!("contour_{name}.{ext}"));
                 contour_chart(&path, &chart).unwrap();
                 assert_figure(&path);
             }
@@ -1233,12 +1195,12 @@ mod tests {
         let dir = temp_dir("contour-err");
         let chart = frequency_map();
         assert!(matches!(
-            contour_chart(&dir.join("c.txt"), &chart),
+            contour_chart(&dir.path().join("c.txt"), &chart),
             Err(PlotError::Extension(e)) if e == "txt"
         ));
         let mut nan = chart.clone();
         nan.z.iter_mut().for_each(|v| *v = f64::NAN);
-        let path = dir.join("nan.svg");
+        let path = dir.path().join("nan.svg");
         assert!(matches!(
             contour_chart(&path, &nan),
             Err(PlotError::Empty(_))
@@ -1257,7 +1219,7 @@ mod tests {
         let mut flat = chart;
         flat.z.iter_mut().for_each(|v| *v = 3.0);
         flat.markers.clear();
-        let flat_path = dir.join("flat.png");
+        let flat_path = dir.path().join("flat.png");
         contour_chart(&flat_path, &flat).unwrap();
         assert!(flat_path.exists());
     }

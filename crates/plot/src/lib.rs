@@ -6,16 +6,23 @@
 //! 1000x700 figure straight to the given path; the file extension chooses the
 //! backend (`.png` raster or `.svg` vector), and anything else is refused.
 
+mod axis;
 pub mod bode;
 pub mod campbell;
+mod canvas;
 pub mod cascade;
+mod colourbar;
 pub mod contour;
+mod legend;
 pub mod lines;
 pub mod orbit;
 mod panel;
+mod place;
 pub mod polar;
 pub mod spectrum;
-mod style;
+#[cfg(test)]
+mod testutil;
+mod theme;
 
 pub use bode::{BodeChart, BodeSeries, bode_chart};
 pub use campbell::{Branch, CampbellChart, Whirl, campbell_chart};

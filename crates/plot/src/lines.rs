@@ -7,11 +7,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::style::{
-    self, Axis, Canvas, DrawResult, Figure, Format, Frame, GREY, Glyph, LegendEntry, NOTE_PX,
-    Occupancy, PixelMap, Rect, Shape, u,
-};
+use crate::PlotError;
+use crate::axis::{Axis, extent};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, legend_candidates};
+use crate::panel::{Frame, PixelMap};
+use crate::place::{Occupancy, Rect};
+use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, POINT_SIZE, series_colour, stroke, u};
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -50,7 +52,7 @@ pub struct LineChart {
 pub fn line_chart(path: &Path, chart: &LineChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 struct Prepared<'c> {
@@ -65,7 +67,7 @@ struct Prepared<'c> {
 
 /// x is the independent variable and ends at its data; y gets some air.
 fn axis_for(values: &[f64], log: bool, tight: bool) -> Option<Axis> {
-    let (lo, hi) = style::extent(values.iter().copied())?;
+    let (lo, hi) = extent(values.iter().copied())?;
     Some(if log {
         Axis::log(lo, hi)
     } else if tight {
@@ -157,7 +159,7 @@ impl<'c> Prepared<'c> {
 }
 
 fn glyph(i: usize, st: SeriesStyle) -> Glyph {
-    let colour = style::series_colour(i);
+    let colour = series_colour(i);
     let shape = point_shape(i);
     match st {
         SeriesStyle::Solid => Glyph::Line {
@@ -171,7 +173,7 @@ fn glyph(i: usize, st: SeriesStyle) -> Glyph {
         SeriesStyle::Points => Glyph::Marker {
             shape,
             colour,
-            size: style::POINT_SIZE,
+            size: POINT_SIZE,
         },
         SeriesStyle::LinePoints => Glyph::LineMarker { colour, shape },
     }
@@ -179,7 +181,7 @@ fn glyph(i: usize, st: SeriesStyle) -> Glyph {
 
 // Shapes vary with colour so that point series survive greyscale printing.
 fn point_shape(i: usize) -> Shape {
-    style::POINT_SHAPES[i % style::POINT_SHAPES.len()]
+    POINT_SHAPES[i % POINT_SHAPES.len()]
 }
 
 impl Figure for Prepared<'_> {
@@ -192,7 +194,7 @@ impl Figure for Prepared<'_> {
 
         let frame = self.frame(&y, margin_right);
         let mut chart = frame.build(canvas)?;
-        let map = PixelMap::of(&chart, &self.x, &y);
+        let map = PixelMap::of(&chart);
         frame.decorate(canvas, &mut chart, &map, true)?;
         drop(chart);
         let legend = (!entries.is_empty()).then(|| {
@@ -205,13 +207,13 @@ impl Figure for Prepared<'_> {
         }
         self.draw_references(canvas, &map, &y, &mut labels)?;
 
-        let line = |i: usize| style::series_colour(i).stroke_width(style::stroke(style::LINE_W));
+        let line = |i: usize| series_colour(i).stroke_width(stroke(LINE_W));
         for (i, (s, runs)) in self.chart.series.iter().zip(&self.runs).enumerate() {
             for run in runs {
                 let px: Vec<(f64, f64)> = run.iter().map(|p| map.px(*p)).collect();
                 match s.style {
                     SeriesStyle::Solid | SeriesStyle::LinePoints => canvas.path(&px, line(i))?,
-                    SeriesStyle::Dashed => canvas.dashed(&px, style::DASH, line(i))?,
+                    SeriesStyle::Dashed => canvas.dashed(&px, DASH, line(i))?,
                     SeriesStyle::Points => {}
                 }
                 if matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints) {
@@ -219,12 +221,7 @@ impl Figure for Prepared<'_> {
                     let mut last: Option<(f64, f64)> = None;
                     for &p in &px {
                         if last.is_none_or(|q| (p.0 - q.0).hypot(p.1 - q.1) >= u(14.0)) {
-                            canvas.marker(
-                                p,
-                                point_shape(i),
-                                style::series_colour(i),
-                                style::POINT_SIZE,
-                            )?;
+                            canvas.marker(p, point_shape(i), series_colour(i), POINT_SIZE)?;
                             last = Some(p);
                         }
                     }
@@ -271,10 +268,10 @@ impl Prepared<'_> {
         let mut y = self.y.clone();
         for attempt in 0..2 {
             let chart = self.frame(&y, 0.0).build(canvas)?;
-            let map = PixelMap::of(&chart, &self.x, &y);
+            let map = PixelMap::of(&chart);
             drop(chart);
             let occ = self.occupancy(&map, &y, 0.004);
-            let cands = style::legend_candidates(&map.area, lw, lh);
+            let cands = legend_candidates(&map.area, lw, lh);
             if let Some((i, cost)) = occ.best(&cands, &map.area, u(4.0)) {
                 if cost < 0.5 {
                     return Ok((y, 0.0, Some(cands[i])));
@@ -319,7 +316,7 @@ impl Prepared<'_> {
         y: &Axis,
         labels: &mut Occupancy,
     ) -> DrawResult<DB> {
-        let dashed = GREY.stroke_width(style::stroke(1.0));
+        let dashed = GREY.stroke_width(stroke(1.0));
         let data = self.occupancy(map, y, 0.3);
         let area = map.area.inflate(-u(3.0));
         let gap = u(5.0);
@@ -403,7 +400,7 @@ fn place<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     /// First bending frequency falling with crack depth, as in paper Fig. 6.
     fn fig6() -> LineChart {
@@ -511,7 +508,7 @@ mod tests {
         let dir = temp_dir("lines");
         for (name, chart) in [("fig6", fig6()), ("bode", bode()), ("small", small())] {
             for ext in ["png", "svg"] {
-                let path = dir.join(format!("lines_{name}.{ext}"));
+                let path = dir.path().join(format!("lines_{name}.{ext}"));
                 line_chart(&path, &chart).unwrap();
                 assert_figure(&path);
             }
@@ -521,19 +518,19 @@ mod tests {
     #[test]
     fn rejects_bad_extension() {
         let dir = temp_dir("lines-ext");
-        let err = line_chart(&dir.join("a.pdf"), &fig6()).unwrap_err();
+        let err = line_chart(&dir.path().join("a.pdf"), &fig6()).unwrap_err();
         assert!(
             matches!(err, PlotError::Extension(ref e) if e == "pdf"),
             "{err}"
         );
-        let err = line_chart(&dir.join("noext"), &fig6()).unwrap_err();
+        let err = line_chart(&dir.path().join("noext"), &fig6()).unwrap_err();
         assert!(matches!(err, PlotError::Extension(_)), "{err}");
     }
 
     #[test]
     fn rejects_nothing_finite() {
         let dir = temp_dir("lines-nan");
-        let path = dir.join("nan.png");
+        let path = dir.path().join("nan.png");
         let chart = LineChart {
             series: vec![Series {
                 label: "all NaN".into(),
@@ -602,10 +599,10 @@ mod tests {
             }],
             ..Default::default()
         };
-        let path = dir.join("one.svg");
+        let path = dir.path().join("one.svg");
         line_chart(&path, &chart).unwrap();
         assert!(path.exists());
-        let bad = dir.join("missing-dir").join("x.png");
+        let bad = dir.path().join("missing-dir").join("x.png");
         assert!(matches!(
             line_chart(&bad, &chart),
             Err(PlotError::Draw { .. })

@@ -9,12 +9,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::panel::{self, Map, Panel, Ticks};
-use super::style::{
-    self, Axis, Canvas, DrawResult, Figure, Format, GREY, Glyph, LegendEntry, NOTE_PX, Rect, Shape,
-    u,
-};
+use crate::PlotError;
+use crate::axis::{Axis, extent};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::legend::{Glyph, LegendEntry, Shape};
+use crate::panel::{Panel, PixelMap, polyline, title, title_height, y_area};
+use crate::place::Rect;
+use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct OrbitChart {
@@ -38,7 +39,7 @@ pub struct OrbitChart {
 pub fn orbit_chart(path: &Path, chart: &OrbitChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 struct Prepared<'c> {
@@ -62,10 +63,9 @@ impl<'c> Prepared<'c> {
                 .chain(&chart.keyphasor)
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
         };
-        let (Some((x0, x1)), Some((y0, y1))) = (
-            style::extent(all().map(|p| p.0)),
-            style::extent(all().map(|p| p.1)),
-        ) else {
+        let (Some((x0, x1)), Some((y0, y1))) =
+            (extent(all().map(|p| p.0)), extent(all().map(|p| p.1)))
+        else {
             return Err(PlotError::Empty("the orbit has no finite point".into()));
         };
         let half = 0.5 * (x1 - x0).max(y1 - y0);
@@ -78,20 +78,20 @@ impl<'c> Prepared<'c> {
     }
 
     /// Axes of equal scale for a plot area `w` x `h` canvas pixels.
-    fn axes(&self, w: f64, h: f64) -> (Ticks, Ticks) {
+    fn axes(&self, w: f64, h: f64) -> (Axis, Axis) {
         let m = w.min(h).max(1.0);
         let (hx, hy) = (self.half * w / m, self.half * h / m);
         let target = |span: f64| ((8.0 * span / (2.0 * hx.max(hy))).round() as usize).max(4);
         let x = Axis::exact(self.centre.0 - hx, self.centre.0 + hx, target(hx));
         let y = Axis::exact(self.centre.1 - hy, self.centre.1 + hy, target(hy));
-        (Ticks::of(&x), Ticks::of(&y))
+        (x, y)
     }
 
     fn entries(&self) -> Vec<LegendEntry> {
         let mut e = vec![LegendEntry {
             label: self.chart.path_label.clone(),
             glyph: Glyph::Line {
-                colour: style::series_colour(0),
+                colour: series_colour(0),
                 dashed: false,
             },
         }];
@@ -147,7 +147,7 @@ impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
         let entries = self.entries();
         let (lw, lh) = canvas.legend_size(&entries);
-        let title_h = panel::title_height(canvas, &self.chart.title);
+        let title_h = title_height(canvas, &self.chart.title);
         let note_h = if self.chart.note.is_empty() {
             0.0
         } else {
@@ -164,13 +164,13 @@ impl Figure for Prepared<'_> {
                 x: &x,
                 y: &y,
                 x_labels: true,
-                y_area: panel::y_area(canvas, &y),
+                y_area: y_area(canvas, &y),
                 margin_top: title_h + note_h,
                 margin_right,
                 margin_bottom: 0.0,
             };
             let chart = p.build(canvas.root)?;
-            let map = Map::of(&chart, &x, &y);
+            let map = PixelMap::of(&chart);
             drop(chart);
             (x, y) = self.axes(map.area.x1 - map.area.x0, map.area.y1 - map.area.y0);
         }
@@ -180,16 +180,16 @@ impl Figure for Prepared<'_> {
             x: &x,
             y: &y,
             x_labels: true,
-            y_area: panel::y_area(canvas, &y),
+            y_area: y_area(canvas, &y),
             margin_top: title_h + note_h,
             margin_right,
             margin_bottom: 0.0,
         };
         let mut chart = p.build(canvas.root)?;
-        let map = Map::of(&chart, &x, &y);
+        let map = PixelMap::of(&chart);
         p.decorate(&mut chart, true)?;
         drop(chart);
-        panel::title(canvas, &self.chart.title, &map.area, 0.0)?;
+        title(canvas, &self.chart.title, &map.area, 0.0)?;
         if !self.chart.note.is_empty() {
             let cx = (map.area.x0 + map.area.x1) / 2.0;
             canvas.text(
@@ -203,7 +203,7 @@ impl Figure for Prepared<'_> {
         // Cross-hairs through the origin when it is in view.
         let origin = map.px((0.0, 0.0));
         if map.area.contains(origin) {
-            let st = GREY.mix(0.6).stroke_width(style::stroke(1.0));
+            let st = GREY.mix(0.6).stroke_width(stroke(1.0));
             canvas.path(&[(map.area.x0, origin.1), (map.area.x1, origin.1)], st)?;
             canvas.path(&[(origin.0, map.area.y0), (origin.0, map.area.y1)], st)?;
         }
@@ -214,16 +214,16 @@ impl Figure for Prepared<'_> {
         if !self.chart.reference.is_empty() {
             let px = to_px(&self.chart.reference);
             for run in px.split(|p| !p.0.is_finite() || !p.1.is_finite()) {
-                panel::polyline(canvas, run, &map.area, REFERENCE, REFERENCE_W, false)?;
+                polyline(canvas, run, &map.area, REFERENCE, REFERENCE_W, false)?;
             }
         }
-        let colour = style::series_colour(0);
+        let colour = series_colour(0);
         let px = to_px(&self.chart.path);
         for run in px.split(|p| !p.0.is_finite() || !p.1.is_finite()) {
             if run.len() < 2 {
                 continue;
             }
-            panel::polyline(canvas, run, &map.area, colour, style::LINE_W, false)?;
+            polyline(canvas, run, &map.area, colour, LINE_W, false)?;
         }
         // Arrowheads at the extremes of the first quarter of the path (a few
         // revolutions hold their orbit several times over).
@@ -254,7 +254,7 @@ impl Figure for Prepared<'_> {
             if map.area.contains(p) {
                 canvas.root.draw(&Circle::new(
                     (p.0 as i32, p.1 as i32),
-                    style::ui(6.5),
+                    ui(6.5),
                     WHITE.filled(),
                 ))?;
                 canvas.marker(p, Shape::Circle, KEY_COLOUR, 5.0)?;
@@ -269,7 +269,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {
@@ -299,7 +299,7 @@ mod tests {
         };
         let dir = temp_dir("orbit");
         for ext in ["png", "svg"] {
-            let path = dir.join(format!("orbit.{ext}"));
+            let path = dir.path().join(format!("orbit.{ext}"));
             orbit_chart(&path, &chart).unwrap();
             assert_figure(&path);
         }
@@ -308,7 +308,7 @@ mod tests {
         let (sx, sy) = (1200.0 / (x.hi - x.lo), 1000.0 / (y.hi - y.lo));
         assert!((sx / sy - 1.0).abs() < 1e-9, "{sx} {sy}");
         assert!(matches!(
-            orbit_chart(&dir.join("e.png"), &OrbitChart::default()),
+            orbit_chart(&dir.path().join("e.png"), &OrbitChart::default()),
             Err(PlotError::Empty(_))
         ));
     }

@@ -1,130 +1,23 @@
-//! Plumbing shared by the vibration charts (Bode, polar, orbit, cascade and
-//! full spectrum): a coordinate with arbitrary tick positions and labels
-//! (degrees in steps of 90, decades, or an [`Axis`]'s own), a framed panel
-//! that can sit above another one sharing its x axis (tick labels hidden,
-//! y label areas of equal width so the plot areas line up), the float pixel
-//! map of a panel, clipping of polylines to the plot area, and a full
-//! strength viridis colour map for colour-coded amplitudes.
+//! Panels: the framed plot area of a chart with its axes, tick labels and
+//! grid, alone under a title ([`Frame`]) or stacked above another panel
+//! sharing its x axis (tick labels hidden, y label areas of equal width so
+//! the plot areas line up); the float pixel map of a panel; and polylines
+//! clipped to the plot area and thinned to what the canvas can show.
 
 use std::ops::Range;
 
 use plotters::coord::Shift;
-use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::style::{
-    self, AXIS_PX, Axis, Canvas, DrawResult, Format, Rect, TICK_PX, TITLE_PX, font, u, ui,
-};
-
-const GRID_MAJOR: RGBColor = RGBColor(222, 222, 222);
-const GRID_MINOR: RGBColor = RGBColor(240, 240, 240);
-
-/// Tick positions in plotted units with their labels.
-#[derive(Clone, Debug)]
-pub(crate) struct Ticks {
-    pub lo: f64,
-    pub hi: f64,
-    pub major: Vec<f64>,
-    pub minor: Vec<f64>,
-    labels: Vec<String>,
-    /// Whether plotted values are log10 of the data.
-    pub log: bool,
-}
-
-impl Ticks {
-    /// The ticks and labels of an [`Axis`].
-    pub(crate) fn of(axis: &Axis) -> Ticks {
-        Ticks {
-            lo: axis.lo,
-            hi: axis.hi,
-            labels: axis.major.iter().map(|&v| axis.label(v)).collect(),
-            major: axis.major.clone(),
-            minor: axis.minor.clone(),
-            log: axis.log,
-        }
-    }
-
-    /// An angle axis over `lo..hi` degrees, labelled every 90 degrees with
-    /// minor ticks every 30.
-    pub(crate) fn degrees(lo: f64, hi: f64) -> Ticks {
-        let major: Vec<f64> = multiples(lo, hi, 90.0);
-        let minor = multiples(lo, hi, 30.0)
-            .into_iter()
-            .filter(|v| major.iter().all(|m| (m - v).abs() > 1e-6))
-            .collect();
-        Ticks {
-            lo,
-            hi,
-            labels: major.iter().map(|v| style::format_fixed(*v, 0)).collect(),
-            major,
-            minor,
-            log: false,
-        }
-    }
-
-    pub(crate) fn label(&self, v: f64) -> String {
-        let tol = 1e-6 * (self.hi - self.lo).abs();
-        self.major
-            .iter()
-            .position(|m| (m - v).abs() <= tol)
-            .map(|i| self.labels[i].clone())
-            .unwrap_or_default()
-    }
-
-    /// Data value to plotted units; `None` if the axis cannot show it.
-    pub(crate) fn to_plot(&self, v: f64) -> Option<f64> {
-        if !v.is_finite() {
-            None
-        } else if self.log {
-            (v > 0.0).then(|| v.log10())
-        } else {
-            Some(v)
-        }
-    }
-
-    pub(crate) fn max_label_width<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> f64 {
-        self.labels
-            .iter()
-            .map(|l| canvas.text_size(l, TICK_PX).0)
-            .fold(0.0, f64::max)
-    }
-}
-
-fn multiples(lo: f64, hi: f64, step: f64) -> Vec<f64> {
-    let first = (lo / step - 1e-9).ceil() as i64;
-    let last = (hi / step + 1e-9).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
-}
-
-impl Ranged for Ticks {
-    type FormatOption = DefaultFormatting;
-    type ValueType = f64;
-
-    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
-        let t = (v - self.lo) / (self.hi - self.lo);
-        let px = limit.0 as f64 + t * (limit.1 - limit.0) as f64;
-        px.clamp(-1e6, 1e6).round() as i32
-    }
-
-    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
-        if hint.weight().allow_light_points() {
-            self.minor.clone()
-        } else {
-            self.major.clone()
-        }
-    }
-
-    fn range(&self) -> Range<f64> {
-        self.lo..self.hi
-    }
-}
-
-pub(crate) type PanelCoord = Cartesian2d<Ticks, Ticks>;
+use crate::axis::{Axis, Coord};
+use crate::canvas::{Canvas, DrawResult, Format};
+use crate::place::Rect;
+use crate::theme::{AXIS_PX, DASH, GRID_MAJOR, GRID_MINOR, TICK_PX, TITLE_PX, font, stroke, u, ui};
 
 /// Canvas width of the y label area for ticks `y`: the widest tick label,
 /// the axis description and gaps.
-pub(crate) fn y_area<DB: DrawingBackend>(canvas: &Canvas<'_, DB>, y: &Ticks) -> f64 {
+pub(crate) fn y_area<DB: DrawingBackend>(canvas: &Canvas<'_, DB>, y: &Axis) -> f64 {
     y.max_label_width(canvas) + u(14.0 + AXIS_PX + 16.0)
 }
 
@@ -141,8 +34,8 @@ pub(crate) fn title_height<DB: DrawingBackend>(canvas: &Canvas<'_, DB>, title: &
 pub(crate) struct Panel<'t> {
     pub x_desc: &'t str,
     pub y_desc: &'t str,
-    pub x: &'t Ticks,
-    pub y: &'t Ticks,
+    pub x: &'t Axis,
+    pub y: &'t Axis,
     /// Tick labels (and the description) under the x axis.
     pub x_labels: bool,
     /// Width of the y label area [canvas px].
@@ -157,7 +50,7 @@ impl Panel<'_> {
     pub(crate) fn build<'a, DB: DrawingBackend>(
         &self,
         area: &'a DrawingArea<DB, Shift>,
-    ) -> Result<ChartContext<'a, DB, PanelCoord>, DrawingAreaErrorKind<DB::ErrorType>> {
+    ) -> Result<ChartContext<'a, DB, Coord>, DrawingAreaErrorKind<DB::ErrorType>> {
         let x_area = if self.x_labels {
             ui(TICK_PX + AXIS_PX + 26.0)
         } else {
@@ -176,7 +69,7 @@ impl Panel<'_> {
     /// Axes, tick labels and grid.
     pub(crate) fn decorate<DB: DrawingBackend>(
         &self,
-        chart: &mut ChartContext<'_, DB, PanelCoord>,
+        chart: &mut ChartContext<'_, DB, Coord>,
         grid: bool,
     ) -> DrawResult<DB> {
         let xf = |v: &f64| {
@@ -193,9 +86,9 @@ impl Panel<'_> {
             .label_style(font(TICK_PX))
             .x_label_formatter(&xf)
             .y_label_formatter(&yf)
-            .bold_line_style(GRID_MAJOR.stroke_width(style::stroke(1.0)))
-            .light_line_style(GRID_MINOR.stroke_width(style::stroke(0.5)))
-            .axis_style(BLACK.stroke_width(style::stroke(1.0)))
+            .bold_line_style(GRID_MAJOR.stroke_width(stroke(1.0)))
+            .light_line_style(GRID_MINOR.stroke_width(stroke(0.5)))
+            .axis_style(BLACK.stroke_width(stroke(1.0)))
             .set_all_tick_mark_size(ui(6.0));
         if self.x_labels {
             mesh.x_desc(self.x_desc);
@@ -221,9 +114,64 @@ pub(crate) fn title<DB: DrawingBackend>(
     canvas.label(text, (cx, top + u(10.0)), TITLE_PX, HPos::Center, VPos::Top)
 }
 
-/// Float mapping between plotted units and canvas pixels of one panel.
+/// Layout of a chart of one panel under a title.
+pub(crate) struct Frame<'t> {
+    pub title: &'t str,
+    pub x_desc: &'t str,
+    pub y_desc: &'t str,
+    pub x: &'t Axis,
+    pub y: &'t Axis,
+    /// Extra canvas pixels kept free right of and above the plot area.
+    pub margin_right: f64,
+    pub margin_top: f64,
+}
+
+impl Frame<'_> {
+    /// The one panel, below the title and whatever `margin_top` keeps free.
+    fn panel<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> Panel<'_> {
+        let title_h = if self.title.is_empty() {
+            u(6.0)
+        } else {
+            title_height(canvas, self.title)
+        };
+        Panel {
+            x_desc: self.x_desc,
+            y_desc: self.y_desc,
+            x: self.x,
+            y: self.y,
+            x_labels: true,
+            y_area: y_area(canvas, self.y),
+            margin_top: title_h + self.margin_top,
+            margin_right: self.margin_right,
+            margin_bottom: 0.0,
+        }
+    }
+
+    /// Lay out the chart. Nothing is drawn, so it may be called again to try
+    /// another layout.
+    pub(crate) fn build<'a, DB: DrawingBackend>(
+        &self,
+        canvas: &Canvas<'a, DB>,
+    ) -> Result<ChartContext<'a, DB, Coord>, DrawingAreaErrorKind<DB::ErrorType>> {
+        self.panel(canvas).build(canvas.root)
+    }
+
+    /// Title, axes, tick labels and (optionally) the grid.
+    pub(crate) fn decorate<DB: DrawingBackend>(
+        &self,
+        canvas: &Canvas<'_, DB>,
+        chart: &mut ChartContext<'_, DB, Coord>,
+        map: &PixelMap,
+        grid: bool,
+    ) -> DrawResult<DB> {
+        title(canvas, self.title, &map.area, 0.0)?;
+        self.panel(canvas).decorate(chart, grid)
+    }
+}
+
+/// Float mapping between plotted units and canvas pixels of one chart.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Map {
+pub(crate) struct PixelMap {
     x0: f64,
     y0: f64,
     sx: f64,
@@ -233,24 +181,21 @@ pub(crate) struct Map {
     pub area: Rect,
 }
 
-impl Map {
-    pub(crate) fn of<DB: DrawingBackend>(
-        chart: &ChartContext<'_, DB, PanelCoord>,
-        x: &Ticks,
-        y: &Ticks,
-    ) -> Self {
+impl PixelMap {
+    pub(crate) fn of<DB: DrawingBackend>(chart: &ChartContext<'_, DB, Coord>) -> Self {
+        let (x, y) = (chart.x_range(), chart.y_range());
         let (a, b) = (
-            chart.backend_coord(&(x.lo, y.lo)),
-            chart.backend_coord(&(x.hi, y.hi)),
+            chart.backend_coord(&(x.start, y.start)),
+            chart.backend_coord(&(x.end, y.end)),
         );
         let (xr, yr): (Range<i32>, Range<i32>) = chart.plotting_area().get_pixel_range();
-        Map {
+        PixelMap {
             x0: a.0 as f64,
             y0: a.1 as f64,
-            sx: (b.0 - a.0) as f64 / (x.hi - x.lo),
-            sy: (b.1 - a.1) as f64 / (y.hi - y.lo),
-            lox: x.lo,
-            loy: y.lo,
+            sx: (b.0 - a.0) as f64 / (x.end - x.start),
+            sy: (b.1 - a.1) as f64 / (y.end - y.start),
+            lox: x.start,
+            loy: y.start,
             area: Rect {
                 x0: xr.start as f64,
                 y0: yr.start as f64,
@@ -264,6 +209,13 @@ impl Map {
         (
             self.x0 + (p.0 - self.lox) * self.sx,
             self.y0 + (p.1 - self.loy) * self.sy,
+        )
+    }
+
+    pub(crate) fn data(&self, q: (f64, f64)) -> (f64, f64) {
+        (
+            self.lox + (q.0 - self.x0) / self.sx,
+            self.loy + (q.1 - self.y0) / self.sy,
         )
     }
 }
@@ -325,18 +277,18 @@ pub(crate) fn polyline<DB: DrawingBackend>(
     width: f64,
     dashed: bool,
 ) -> DrawResult<DB> {
-    let st = colour.stroke_width(style::stroke(width));
+    let st = colour.stroke_width(stroke(width));
     for piece in clip(pts, area) {
         if dashed {
-            canvas.dashed(&piece, style::DASH, st)?;
-        } else if canvas.format == Format::Svg || style::stroke(width) <= 1 {
+            canvas.dashed(&piece, DASH, st)?;
+        } else if canvas.format == Format::Svg || stroke(width) <= 1 {
             canvas.path(&piece, st)?;
         } else {
             let ip: Vec<(i32, i32)> = piece
                 .iter()
                 .map(|p| (p.0.round() as i32, p.1.round() as i32))
                 .collect();
-            let r = (style::stroke(width) as f64 / 2.0 - 0.25).max(0.5);
+            let r = (stroke(width) as f64 / 2.0 - 0.25).max(0.5);
             for (k, w) in ip.windows(2).enumerate() {
                 canvas.root.draw(&PathElement::new(vec![w[0], w[1]], st))?;
                 if k > 0 {
@@ -387,47 +339,9 @@ pub(crate) fn thin(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
     out
 }
 
-// Viridis sampled at nine points, full strength (for colour-coded data
-// without lines drawn on top).
-const VIRIDIS: [(u8, u8, u8); 9] = [
-    (68, 1, 84),
-    (72, 40, 120),
-    (62, 73, 137),
-    (49, 104, 142),
-    (38, 130, 142),
-    (31, 158, 137),
-    (53, 183, 121),
-    (110, 206, 88),
-    (253, 231, 37),
-];
-
-/// Viridis colour for `t` in 0..=1.
-pub(crate) fn viridis(t: f64) -> RGBColor {
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let f = t * (VIRIDIS.len() - 1) as f64;
-    let i = (f.floor() as usize).min(VIRIDIS.len() - 2);
-    let w = f - i as f64;
-    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
-    let lerp = |p: u8, q: u8| (p as f64 + (q as f64 - p as f64) * w).round() as u8;
-    RGBColor(lerp(a.0, b.0), lerp(a.1, b.1), lerp(a.2, b.2))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn degree_ticks_and_labels() {
-        let t = Ticks::degrees(0.0, 360.0);
-        assert_eq!(t.major, vec![0.0, 90.0, 180.0, 270.0, 360.0]);
-        assert_eq!(t.minor.len(), 8);
-        assert_eq!(t.label(270.0), "270");
-        assert_eq!(t.label(30.0), "");
-    }
 
     #[test]
     fn clipping_keeps_inside_pieces() {

@@ -11,12 +11,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::panel;
-use super::style::{
-    self, Canvas, DrawResult, Figure, Format, GREY, Glyph, LegendEntry, NOTE_PX, Occupancy, Rect,
-    Shape, TICK_PX, u,
-};
+use crate::PlotError;
+use crate::axis::{format_fixed, nice_step};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::legend::{Glyph, LegendEntry, Shape};
+use crate::panel::{polyline, title, title_height};
+use crate::place::{Occupancy, Rect};
+use crate::theme::{GREY, LINE_W, NOTE_PX, TICK_PX, series_colour, stroke, u};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PolarChart {
@@ -41,7 +42,7 @@ pub struct PolarChart {
 pub fn polar_chart(path: &Path, chart: &PolarChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 struct Prepared<'c> {
@@ -65,7 +66,7 @@ impl<'c> Prepared<'c> {
             ));
         }
         let max = if max > 0.0 { max } else { 1.0 };
-        let step = style::nice_step(max, 4);
+        let step = nice_step(max, 4);
         let outer = (max / step - 1e-9).ceil().max(1.0) * step;
         Ok(Prepared { chart, step, outer })
     }
@@ -75,7 +76,7 @@ impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
         let (w, h) = canvas.root.dim_in_pixel();
         let (w, h) = (w as f64, h as f64);
-        let title_h = panel::title_height(canvas, &self.chart.title);
+        let title_h = title_height(canvas, &self.chart.title);
         let spoke_text = canvas.text_size("330°", TICK_PX);
         let pad = spoke_text.0 + u(16.0);
         let radius = (0.5 * (h - title_h - u(20.0)) - pad).min(0.5 * (0.68 * w) - pad);
@@ -86,7 +87,7 @@ impl Figure for Prepared<'_> {
             (cx + amp * s * a.cos(), cy + amp * s * a.sin())
         };
         let plot_box = Rect::centred(cx, cy, 2.0 * radius, 2.0 * radius);
-        panel::title(canvas, &self.chart.title, &Rect::at(0.0, 0.0, w, h), 0.0)?;
+        title(canvas, &self.chart.title, &Rect::at(0.0, 0.0, w, h), 0.0)?;
 
         // Rings and spokes.
         let grid = RGBColor(215, 215, 215);
@@ -98,14 +99,14 @@ impl Figure for Prepared<'_> {
             } else {
                 grid
             };
-            canvas.path(&ring, colour.stroke_width(style::stroke(1.0)))?;
+            canvas.path(&ring, colour.stroke_width(stroke(1.0)))?;
             r += self.step;
         }
         for k in 0..12 {
             let lag = 30.0 * k as f64;
             canvas.path(
                 &[at(0.0, lag), at(self.outer, lag)],
-                grid.stroke_width(style::stroke(1.0)),
+                grid.stroke_width(stroke(1.0)),
             )?;
             let (tx, ty) = at(self.outer, lag);
             let d = u(8.0) + 0.5 * spoke_text.0;
@@ -120,7 +121,7 @@ impl Figure for Prepared<'_> {
         }
 
         // The curve, with occupancy for the labels.
-        let colour = style::series_colour(1);
+        let colour = series_colour(1);
         let pts: Vec<(f64, f64)> = self
             .chart
             .points
@@ -138,12 +139,12 @@ impl Figure for Prepared<'_> {
             if run.is_empty() {
                 continue;
             }
-            panel::polyline(
+            polyline(
                 canvas,
                 run,
                 &plot_box.inflate(u(4.0)),
                 colour,
-                style::LINE_W,
+                LINE_W,
                 false,
             )?;
             occ.add_path(run, 1.0);
@@ -305,13 +306,13 @@ fn ring_label(v: f64, step: f64) -> String {
             (m - m.round()).abs() < 1e-6 * m
         })
         .unwrap_or(6) as usize;
-    style::format_fixed(v, decimals)
+    format_fixed(v, decimals)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     fn chart() -> PolarChart {
         // A single-mode resonance: a circle through the origin.
@@ -343,12 +344,12 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("polar");
         for ext in ["png", "svg"] {
-            let path = dir.join(format!("polar.{ext}"));
+            let path = dir.path().join(format!("polar.{ext}"));
             polar_chart(&path, &chart()).unwrap();
             assert_figure(&path);
         }
         assert!(matches!(
-            polar_chart(&dir.join("e.png"), &PolarChart::default()),
+            polar_chart(&dir.path().join("e.png"), &PolarChart::default()),
             Err(PlotError::Empty(_))
         ));
         assert_eq!(ring_label(1500.0, 500.0), "1500");

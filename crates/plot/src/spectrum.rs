@@ -8,11 +8,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::PlotError;
-use super::panel::{self, Map, Panel, Ticks};
-use super::style::{
-    self, Axis, Canvas, DrawResult, Figure, Format, GREY, NOTE_PX, Occupancy, Rect, Shape, u,
-};
+use crate::PlotError;
+use crate::axis::{Axis, extent};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::legend::Shape;
+use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
+use crate::place::{Occupancy, Rect};
+use crate::theme::{GREY, NOTE_PX, series_colour, stroke, u};
 
 /// A labelled point on the spectrum.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -44,13 +46,13 @@ pub struct SpectrumChart {
 pub fn spectrum_chart(path: &Path, chart: &SpectrumChart) -> Result<(), PlotError> {
     let format = Format::from_path(path)?;
     let figure = Prepared::new(chart)?;
-    style::render(path, format, &figure)
+    render(path, format, &figure)
 }
 
 struct Prepared<'c> {
     chart: &'c SpectrumChart,
-    x: Ticks,
-    y: Ticks,
+    x: Axis,
+    y: Axis,
     /// The curve in plotted units.
     pts: Vec<(f64, f64)>,
 }
@@ -75,8 +77,8 @@ impl<'c> Prepared<'c> {
                 .filter(|(f, a)| ok(**f, **a))
         };
         let (Some((x0, x1)), Some((a0, a1))) = (
-            style::extent(pairs().map(|p| *p.0)),
-            style::extent(pairs().map(|p| shown(*p.1))),
+            extent(pairs().map(|p| *p.0)),
+            extent(pairs().map(|p| shown(*p.1))),
         ) else {
             return Err(PlotError::Empty("the spectrum has no finite point".into()));
         };
@@ -93,7 +95,7 @@ impl<'c> Prepared<'c> {
         } else {
             Axis::padded(a0.min(0.0), a1 * 1.15, 6)
         };
-        let (x, y) = (Ticks::of(&x), Ticks::of(&y));
+        let (x, y) = (x, y);
         let pts = pairs()
             .filter_map(|(f, a)| Some((*f, y.to_plot(shown(*a))?)))
             .collect();
@@ -103,7 +105,7 @@ impl<'c> Prepared<'c> {
 
 impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
-        let title_h = panel::title_height(canvas, &self.chart.title);
+        let title_h = title_height(canvas, &self.chart.title);
         let note_h = if self.chart.note.is_empty() {
             0.0
         } else {
@@ -115,13 +117,13 @@ impl Figure for Prepared<'_> {
             x: &self.x,
             y: &self.y,
             x_labels: true,
-            y_area: panel::y_area(canvas, &self.y),
+            y_area: y_area(canvas, &self.y),
             margin_top: title_h + note_h,
             margin_right: 0.0,
             margin_bottom: 0.0,
         };
         let mut chart = p.build(canvas.root)?;
-        let map = Map::of(&chart, &self.x, &self.y);
+        let map = PixelMap::of(&chart);
         let area = map.area;
         // The tint goes under the grid.
         let zero = map.px((0.0, 0.0)).0.clamp(area.x0, area.x1);
@@ -136,7 +138,7 @@ impl Figure for Prepared<'_> {
         }
         p.decorate(&mut chart, true)?;
         drop(chart);
-        panel::title(canvas, &self.chart.title, &area, 0.0)?;
+        title(canvas, &self.chart.title, &area, 0.0)?;
         if !self.chart.note.is_empty() {
             let cx = (area.x0 + area.x1) / 2.0;
             canvas.text(
@@ -148,8 +150,8 @@ impl Figure for Prepared<'_> {
             )?;
         }
         let px: Vec<(f64, f64)> = self.pts.iter().map(|q| map.px(*q)).collect();
-        let px = panel::thin(&px);
-        panel::polyline(canvas, &px, &area, style::series_colour(0), 1.2, false)?;
+        let px = thin(&px);
+        polyline(canvas, &px, &area, series_colour(0), 1.2, false)?;
         let mut occ = Occupancy::default();
         occ.add_path(&px, 1.0);
 
@@ -240,7 +242,7 @@ impl Figure for Prepared<'_> {
                 // A leader from the label to the mark when they are apart.
                 let c = foot(r);
                 if (c.0 - p.0).hypot(c.1 - p.1) > u(16.0) {
-                    canvas.path(&[c, p], GREY.stroke_width(style::stroke(1.0)))?;
+                    canvas.path(&[c, p], GREY.stroke_width(stroke(1.0)))?;
                     leaders.push((c, p));
                     taken.add_path(&[c, p], 20.0);
                 }
@@ -273,7 +275,7 @@ fn crosses(a: ((f64, f64), (f64, f64)), b: ((f64, f64), (f64, f64))) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_figure, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {
@@ -318,12 +320,12 @@ mod tests {
         };
         let dir = temp_dir("spectrum");
         for ext in ["png", "svg"] {
-            let path = dir.join(format!("spectrum.{ext}"));
+            let path = dir.path().join(format!("spectrum.{ext}"));
             spectrum_chart(&path, &chart).unwrap();
             assert_figure(&path);
         }
         assert!(matches!(
-            spectrum_chart(&dir.join("e.png"), &SpectrumChart::default()),
+            spectrum_chart(&dir.path().join("e.png"), &SpectrumChart::default()),
             Err(PlotError::Empty(_))
         ));
         assert!(crosses(((0.0, 0.0), (2.0, 2.0)), ((0.0, 2.0), (2.0, 0.0))));
