@@ -89,7 +89,7 @@ fn point(
 
 fn check_grid(model: CrackModel, depths_pct: &[f64], locations_pct: &[f64]) -> Result<()> {
     if model == CrackModel::None {
-        return Err(Error::unknown("--crack", "none", &["notch", "gfc"]));
+        return Err(Error::unknown("model", "none", &["notch", "gfc"]));
     }
     for &d in depths_pct {
         crate::error::check_range("depth_pct", d, 0.0, crate::crack::MAX_DEPTH_PCT, "%")?;
@@ -178,7 +178,7 @@ pub fn locus(
     depths_pct: &[f64],
 ) -> Result<Locus> {
     check_grid(model, depths_pct, &[])?;
-    crate::error::check_positive("--resonance-hz", target_hz, 1e5, "Hz")?;
+    crate::error::check_positive("target_hz", target_hz, 1e5, "Hz")?;
     const SCAN: usize = 48;
     let l_max = model.max_location(rig);
     let mut points = Vec::new();

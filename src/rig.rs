@@ -443,26 +443,27 @@ struct RigFile {
 
 /// Reads a rig from a TOML document holding a `[rig]` table.
 pub fn rig_from_toml(text: &str, context: &str) -> Result<Rig> {
-    let file: RigFile = toml::from_str(text).map_err(|e| Error::Parse {
-        context: context.to_string(),
+    let file: RigFile = toml::from_str(text).map_err(|e| Error::Toml {
+        document: context.to_string(),
         message: e.to_string(),
     })?;
     file.rig.to_rig()
 }
 
-/// Resolves a `--rig` argument: a preset name, or the path of a TOML file.
-pub fn rig_from_arg(arg: &str) -> Result<Rig> {
-    if PRESETS.contains(&arg) {
-        return Rig::preset(arg);
+/// Resolves `rig`, a preset name or the path of a TOML file (`rig` in
+/// errors: the edge renames it to its flag).
+pub fn rig_from_arg(rig: &str) -> Result<Rig> {
+    if PRESETS.contains(&rig) {
+        return Rig::preset(rig);
     }
-    let path = std::path::Path::new(arg);
+    let path = std::path::Path::new(rig);
     if path.extension().is_some_and(|e| e == "toml") || path.exists() {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        return rig_from_toml(&text, arg);
+        return rig_from_toml(&text, rig);
     }
     Err(Error::unknown(
-        "--rig",
-        arg,
+        "rig",
+        rig,
         &[
             "paper",
             "paper-inboard",

@@ -230,7 +230,7 @@ pub fn rig_metadata(s: &Scenario) -> Result<BTreeMap<String, String>> {
 /// does not look at it).
 pub fn truth_metadata(t: &Truth, s: &Scenario) -> BTreeMap<String, String> {
     let mut m = as_built_metadata(s);
-    m.extend(crate::faults::truth_entries(s));
+    m.extend(s.faults().truth_entries(&s.as_built.rig));
     for (k, v) in [
         ("crack.model", t.crack_model.name().to_string()),
         ("crack.depth_pct", edge(t.depth_pct)),
@@ -368,7 +368,7 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
         Some(tap) => Some(RingDown::new(&rotor, tap, fs)?),
         None => None,
     };
-    let loads = crate::faults::loads(s, &rotor)?;
+    let loads = s.faults().loads(&rotor, profile.max_speed_hz())?;
     let mut advance = match (&ring, loads.is_empty()) {
         (Some(_), _) => Advance::AtRest,
         (None, true) => Advance::Exact(Box::new(Stepper::new(&rotor, s.imbalance, fs, &profile))),
@@ -478,7 +478,7 @@ pub fn simulate(scenario: &Scenario, out: &Path, opts: &Options) -> Result<RunSu
     }
     bar.finish_and_clear();
     let duration_s = samples.saturating_sub(1) as f64 / fs;
-    let mut faults_doc = crate::faults::truth_json(s);
+    let mut faults_doc = s.faults().truth_json(&s.as_built.rig);
     if let Advance::Loaded(stepper) = &advance {
         crate::faults::record_measured(
             &mut faults_doc,

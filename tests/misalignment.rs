@@ -323,7 +323,7 @@ fn the_truth_names_the_misalignment_and_its_coupling_only_when_present() {
     ] {
         assert_eq!(meta.get(k).map(String::as_str), Some(v), "{k}");
     }
-    let doc = crackrig::faults::truth_json(&s);
+    let doc = s.faults().truth_json(&s.as_built.rig);
     assert_eq!(doc["class"], "misalignment");
     assert_eq!(doc["misalignment"]["offset_mm"], 0.02);
     assert_eq!(doc["misalignment"]["coupling_distance_mm"], 25.0);
@@ -336,7 +336,7 @@ fn the_truth_names_the_misalignment_and_its_coupling_only_when_present() {
     let meta = crackrig::simulate::truth_metadata(&t, &plain);
     assert!(meta.keys().all(|k| !k.starts_with("misalignment")));
     assert!(
-        crackrig::faults::truth_json(&plain)
+        plain.faults().truth_json(&plain.as_built.rig)
             .get("misalignment")
             .is_none()
     );

@@ -167,7 +167,7 @@ fn a_run_up_with_a_stiffer_rub_matches_the_fine_step_reference() {
     let profile = s.profile();
     let samples = (profile.duration_s() * FS) as u64;
     let y0 = steady_initial_state(&rotor, s.imbalance, profile.speed_hz_at(0.0), 0.0);
-    let loads = || crackrig::faults::loads(&s, &rotor).unwrap();
+    let loads = || s.faults().loads(&rotor, profile.max_speed_hz()).unwrap();
     let mut fine = SubStepper::with_substeps(&rotor, s.imbalance, loads(), FS, 48);
     let reference = trajectory(&mut fine, &profile, y0, samples);
     let mut st = SubStepper::new(&rotor, s.imbalance, loads(), FS, profile.max_speed_hz());

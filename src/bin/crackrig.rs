@@ -12,7 +12,7 @@ use crackrig::cli::stdout::Printer;
 use crackrig::cli::{check_outputs, parse_range, write_csv};
 use crackrig::crack::{C45Convention, Crack, CrackModel};
 use crackrig::dynamics::{Rotor, Whirl};
-use crackrig::report::ModelReport;
+use crackrig::model_summary::ModelReport;
 use crackrig::rig::rig_from_arg;
 use crackrig::scenario::{Scenario, Sweep, parse_override};
 use crackrig::simulate::Options;

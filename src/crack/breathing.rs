@@ -54,18 +54,31 @@ pub enum Breathing {
     Response,
 }
 
-impl Breathing {
-    pub const NAMES: &'static [&'static str] = &["gaping", "cosine", "response"];
+/// The breathing models by name, without their parameters: the one table
+/// of the names a scenario's `crack.breathing` takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BreathingModel {
+    Gaping,
+    Cosine,
+    Response,
+}
 
-    /// The model named `name`; `open_deg` is the cosine model's fully open
-    /// range (0, pure Mayes-Davies, when not given).
+impl Breathing {
+    /// The model named `name` (`breathing` in errors); `open_deg` is the
+    /// cosine model's fully open range (0, pure Mayes-Davies, when not
+    /// given; `open_deg` in errors). The edge renames both.
     pub fn parse(name: &str, open_deg: Option<f64>) -> Result<Self> {
-        match name {
-            "gaping" => Ok(Breathing::Gaping),
-            "response" => Ok(Breathing::Response),
-            "cosine" => {
+        Self::new(crate::names::parse("breathing", name)?, open_deg)
+    }
+
+    /// The breathing of `model`, with the cosine model's `open_deg`.
+    pub fn new(model: BreathingModel, open_deg: Option<f64>) -> Result<Self> {
+        match model {
+            BreathingModel::Gaping => Ok(Breathing::Gaping),
+            BreathingModel::Response => Ok(Breathing::Response),
+            BreathingModel::Cosine => {
                 let deg = check_range(
-                    "crack.breathing_open_deg",
+                    "open_deg",
                     open_deg.unwrap_or(0.0),
                     0.0,
                     360.0,
@@ -77,16 +90,21 @@ impl Breathing {
                     open_rad: deg * (PI / 180.0),
                 })
             }
-            _ => Err(Error::unknown("crack.breathing", name, Self::NAMES)),
         }
     }
 
-    pub fn name(self) -> &'static str {
+    /// The model without its parameters.
+    pub fn model(self) -> BreathingModel {
         match self {
-            Breathing::Gaping => "gaping",
-            Breathing::Cosine { .. } => "cosine",
-            Breathing::Response => "response",
+            Breathing::Gaping => BreathingModel::Gaping,
+            Breathing::Cosine { .. } => BreathingModel::Cosine,
+            Breathing::Response => BreathingModel::Response,
         }
+    }
+
+    /// The model's name, as [`Breathing::parse`] reads it.
+    pub fn name(self) -> String {
+        crate::names::name(&self.model())
     }
 
     pub fn is_gaping(&self) -> bool {
@@ -112,7 +130,7 @@ impl Breathing {
             }
             _ => return Ok(self),
         };
-        Err(Error::range("crack.breathing", self.name(), why))
+        Err(Error::range("breathing", self.name(), why))
     }
 }
 

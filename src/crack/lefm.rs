@@ -62,16 +62,12 @@ pub enum C45Convention {
 }
 
 impl C45Convention {
-    pub const NAMES: &'static [&'static str] = &["full", "table"];
-
+    /// The convention named `s` (`convention` in errors: the edge renames it).
     pub fn parse(s: &str) -> crate::Result<Self> {
-        match s {
-            "full" => Ok(C45Convention::Full),
-            "table" => Ok(C45Convention::Table),
-            _ => Err(crate::Error::unknown("c45", s, Self::NAMES)),
-        }
+        crate::names::parse("convention", s)
     }
 
+    /// The convention's name, as [`clap::ValueEnum`] and serde spell it.
     pub fn name(self) -> &'static str {
         match self {
             C45Convention::Full => "full",

@@ -12,10 +12,10 @@ pub mod section;
 
 use serde::Serialize;
 
-use crate::error::{Error, Result, check_range};
+use crate::error::{Result, check_range};
 use crate::rig::Rig;
 
-pub use breathing::Breathing;
+pub use breathing::{Breathing, BreathingModel};
 pub use compliance::{CrackSection, com_compliance, shaft_end_compliance, to_com};
 pub use lefm::{C45Convention, Dimensionless, LocalCompliance};
 pub use section::{NotchedSection, notched_section};
@@ -33,17 +33,13 @@ pub enum CrackModel {
 }
 
 impl CrackModel {
-    pub const NAMES: &'static [&'static str] = &["none", "notch", "gfc"];
-
+    /// The model named `s` (`model` in errors: the edge renames it).
     pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "none" => Ok(CrackModel::None),
-            "notch" => Ok(CrackModel::Notch),
-            "gfc" => Ok(CrackModel::Gfc),
-            _ => Err(Error::unknown("crack.model", s, Self::NAMES)),
-        }
+        crate::names::parse("model", s)
     }
 
+    /// The model's name, as [`clap::ValueEnum`] and serde spell it (checked
+    /// by a test: a `&'static str` cannot come from the derive itself).
     pub fn name(self) -> &'static str {
         match self {
             CrackModel::None => "none",
@@ -100,7 +96,7 @@ impl Crack {
             return Ok(Crack::none());
         }
         check_range(
-            "crack.depth_pct",
+            "depth_pct",
             depth_pct,
             0.0,
             MAX_DEPTH_PCT,
@@ -111,7 +107,7 @@ impl Crack {
             CrackModel::Notch => "mm (the notch must fit: shaft length minus notch width)",
             _ => "mm (within the shaft)",
         };
-        check_range("crack.location_mm", location_mm, 0.0, max_mm, what)?;
+        check_range("location_mm", location_mm, 0.0, max_mm, what)?;
         Ok(Crack {
             model,
             depth_ratio: depth_pct / 100.0,
@@ -148,5 +144,30 @@ impl Crack {
     /// uX, uY, gammaX, gammaY).
     pub fn compliance(&self, rig: &Rig) -> nalgebra::Matrix4<f64> {
         com_compliance(rig, &self.section(rig), self.location)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `name` and the derives are two spellings of one table: they agree.
+    #[test]
+    fn names_agree_with_the_derives() {
+        for m in [CrackModel::None, CrackModel::Notch, CrackModel::Gfc] {
+            assert_eq!(m.name(), crate::names::name(&m));
+            assert_eq!(serde_json::to_value(m).unwrap(), m.name());
+            assert_eq!(CrackModel::parse(m.name()).unwrap(), m);
+        }
+        for c in [C45Convention::Full, C45Convention::Table] {
+            assert_eq!(c.name(), crate::names::name(&c));
+            assert_eq!(serde_json::to_value(c).unwrap(), c.name());
+            assert_eq!(C45Convention::parse(c.name()).unwrap(), c);
+        }
+        let e = CrackModel::parse("crack").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "model = \"crack\" is not known: use one of none, notch, gfc"
+        );
     }
 }

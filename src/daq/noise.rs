@@ -34,9 +34,17 @@ pub fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {
     rng
 }
 
-/// White probe noise as a user states it (the scenario's `[noise]`), all
-/// RMS per probe.
-pub use crate::scenario::NoiseLevel;
+/// White Gaussian noise per probe, all RMS, in whichever quantity the user
+/// thinks in (the scenario's `[noise]` states it one way).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NoiseLevel {
+    /// Equivalent tilt resolution [rad RMS].
+    TiltRadRms(f64),
+    /// Gap noise [m RMS].
+    GapMRms(f64),
+    /// Output voltage noise [V RMS].
+    VoltageVRms(f64),
+}
 
 /// One noise level stated all three ways, consistent for one probe array.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -11,11 +11,13 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::crack::CrackModel;
+use crate::crack::{Crack, CrackModel};
 use crate::dynamics::Rotor;
 use crate::dynamics::loads::Load;
 use crate::error::Result;
-use crate::scenario::Scenario;
+use crate::rig::Rig;
+use misalignment::Misalignment;
+use rub::RubSpec;
 
 /// What a run is diagnosed as: the truth's label and the analyzer's answer.
 #[derive(
@@ -59,91 +61,102 @@ impl FaultClass {
     }
 }
 
-/// The faults present in a scenario, in a fixed order.
-pub fn present(s: &Scenario) -> Vec<FaultClass> {
-    let mut out = Vec::new();
-    if s.crack.model != CrackModel::None {
-        out.push(FaultClass::Crack);
-    }
-    if s.misalignment.is_some() {
-        out.push(FaultClass::Misalignment);
-    }
-    if s.rub.is_some() {
-        out.push(FaultClass::Rub);
-    }
-    out
+/// The faults of one run: the crack, and the loads that may sit beside it.
+/// The scenario gathers them ([`crate::scenario::Scenario::faults`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Faults<'a> {
+    pub crack: &'a Crack,
+    pub misalignment: Option<&'a Misalignment>,
+    pub rub: Option<RubSpec>,
 }
 
-/// The class of a scenario's run: the crack when there is one (it is the
-/// fault whose depth and location are asked for, and the one that must not
-/// be missed), else a rub, else misalignment, else none.
-pub fn label(s: &Scenario) -> FaultClass {
-    let p = present(s);
-    [FaultClass::Crack, FaultClass::Rub, FaultClass::Misalignment]
-        .into_iter()
-        .find(|c| p.contains(c))
-        .unwrap_or(FaultClass::None)
-}
+impl Faults<'_> {
+    /// The faults present, in a fixed order.
+    pub fn present(&self) -> Vec<FaultClass> {
+        let mut out = Vec::new();
+        if self.crack.model != CrackModel::None {
+            out.push(FaultClass::Crack);
+        }
+        if self.misalignment.is_some() {
+            out.push(FaultClass::Misalignment);
+        }
+        if self.rub.is_some() {
+            out.push(FaultClass::Rub);
+        }
+        out
+    }
 
-/// The loads of a scenario's faults on `rotor` (the rig as built with the
-/// crack); empty for a run the exact stepper can take.
-pub fn loads(s: &Scenario, rotor: &Rotor) -> Result<Vec<Box<dyn Load>>> {
-    let mut out: Vec<Box<dyn Load>> = Vec::new();
-    if let Some(m) = &s.misalignment {
-        out.push(Box::new(misalignment::MisalignmentLoad::new(m, rotor)));
+    /// The class of the run: the crack when there is one (it is the fault
+    /// whose depth and location are asked for, and the one that must not be
+    /// missed), else a rub, else misalignment, else none.
+    pub fn label(&self) -> FaultClass {
+        let p = self.present();
+        [FaultClass::Crack, FaultClass::Rub, FaultClass::Misalignment]
+            .into_iter()
+            .find(|c| p.contains(c))
+            .unwrap_or(FaultClass::None)
     }
-    if let Some(spec) = s.rub {
-        out.push(Box::new(rub::SealRub::new(spec, rotor)));
-    }
-    let top = s.profile().max_speed_hz();
-    if let Some(l) = crate::crack::breathing::BreathingLoad::new(rotor, top)? {
-        out.push(Box::new(l));
-    }
-    Ok(out)
-}
 
-/// The faults as truth metadata scalars: `faults` (the classes present,
-/// comma-separated, or `none`), `fault_class` (the run's label) and each
-/// fault's parameters under its own prefix.
-pub fn truth_entries(s: &Scenario) -> BTreeMap<String, String> {
-    let names: Vec<&str> = present(s).iter().map(|c| c.name()).collect();
-    let mut m = BTreeMap::new();
-    m.insert(
-        "faults".to_string(),
-        if names.is_empty() {
-            "none".to_string()
-        } else {
-            names.join(",")
-        },
-    );
-    m.insert("fault_class".to_string(), label(s).name().to_string());
-    if let Some(mis) = &s.misalignment {
-        m.extend(misalignment::truth_entries(mis, &s.as_built.rig));
+    /// The loads of the faults on `rotor` (the rig as built with the crack)
+    /// for a run up to `top_speed_hz`; empty for a run the exact stepper can
+    /// take.
+    pub fn loads(&self, rotor: &Rotor, top_speed_hz: f64) -> Result<Vec<Box<dyn Load>>> {
+        let mut out: Vec<Box<dyn Load>> = Vec::new();
+        if let Some(m) = self.misalignment {
+            out.push(Box::new(misalignment::MisalignmentLoad::new(m, rotor)));
+        }
+        if let Some(spec) = self.rub {
+            out.push(Box::new(rub::SealRub::new(spec, rotor)));
+        }
+        if let Some(l) = crate::crack::breathing::BreathingLoad::new(rotor, top_speed_hz)? {
+            out.push(Box::new(l));
+        }
+        Ok(out)
     }
-    if let Some(spec) = &s.rub {
-        m.extend(rub::truth_entries(spec));
-    }
-    m.extend(crate::crack::breathing::truth_entries(&s.crack));
-    m
-}
 
-/// The faults for the truth document: the run's label, the classes
-/// present, and each fault's parameters.
-pub fn truth_json(s: &Scenario) -> serde_json::Value {
-    let mut doc = serde_json::json!({
-        "class": label(s),
-        "present": present(s),
-    });
-    if let Some(m) = &s.misalignment {
-        doc["misalignment"] = misalignment::truth_json(m, &s.as_built.rig);
+    /// The faults as truth metadata scalars: `faults` (the classes present,
+    /// comma-separated, or `none`), `fault_class` (the run's label) and each
+    /// fault's parameters under its own prefix; `rig` is the rig as built.
+    pub fn truth_entries(&self, rig: &Rig) -> BTreeMap<String, String> {
+        let names: Vec<&str> = self.present().iter().map(|c| c.name()).collect();
+        let mut m = BTreeMap::new();
+        m.insert(
+            "faults".to_string(),
+            if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(",")
+            },
+        );
+        m.insert("fault_class".to_string(), self.label().name().to_string());
+        if let Some(mis) = self.misalignment {
+            m.extend(misalignment::truth_entries(mis, rig));
+        }
+        if let Some(spec) = &self.rub {
+            m.extend(rub::truth_entries(spec));
+        }
+        m.extend(crate::crack::breathing::truth_entries(self.crack));
+        m
     }
-    if let Some(spec) = &s.rub {
-        doc["rub"] = rub::truth_json(spec, &s.as_built.rig);
+
+    /// The faults for the truth document: the run's label, the classes
+    /// present, and each fault's parameters; `rig` is the rig as built.
+    pub fn truth_json(&self, rig: &Rig) -> serde_json::Value {
+        let mut doc = serde_json::json!({
+            "class": self.label(),
+            "present": self.present(),
+        });
+        if let Some(m) = self.misalignment {
+            doc["misalignment"] = misalignment::truth_json(m, rig);
+        }
+        if let Some(spec) = &self.rub {
+            doc["rub"] = rub::truth_json(spec, rig);
+        }
+        if let Some(c) = crate::crack::breathing::truth_json(self.crack) {
+            doc["crack"] = c;
+        }
+        doc
     }
-    if let Some(c) = crate::crack::breathing::truth_json(&s.crack) {
-        doc["crack"] = c;
-    }
-    doc
 }
 
 /// Adds to the truth document's faults what the run measured of each load,

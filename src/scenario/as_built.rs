@@ -214,8 +214,8 @@ impl AsBuiltTable {
                 )),
             }
         };
-        let parse = |what: &str, e: toml::de::Error| Error::Parse {
-            context: format!("[{what}]"),
+        let parse = |what: &str, e: toml::de::Error| Error::Toml {
+            document: format!("[{what}]"),
             message: e.to_string(),
         };
         let tolerance = sub(&mut raw, "tolerance")?

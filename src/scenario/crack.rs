@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::units::{DEG, MM};
 use super::{missing, not_applicable};
 use crate::crack::{Breathing, C45Convention, Crack, CrackModel};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::rig::Rig;
 
 #[derive(Debug, Default, Deserialize, Serialize)]
@@ -29,8 +29,23 @@ pub(super) struct CrackTable {
     pub(super) breathing_open_deg: Option<f64>,
 }
 
+/// The crack library's names of the values this table gives it, and the
+/// table's keys for them.
+const KEYS: &[(&str, &str)] = &[
+    ("model", "crack.model"),
+    ("depth_pct", "crack.depth_pct"),
+    ("location_mm", "crack.location_mm"),
+    ("convention", "crack.c45"),
+    ("breathing", "crack.breathing"),
+    ("open_deg", "crack.breathing_open_deg"),
+];
+
 impl CrackTable {
     pub(super) fn validate(&self, source: &str, rig: &Rig) -> Result<Crack> {
+        self.crack(source, rig).map_err(|e| e.renamed(KEYS))
+    }
+
+    fn crack(&self, source: &str, rig: &Rig) -> Result<Crack> {
         let model = CrackModel::parse(&self.model)?;
         let breathing_name = self.breathing.as_deref().unwrap_or("gaping");
         if self.breathing_open_deg.is_some() && breathing_name != "cosine" {
@@ -53,11 +68,7 @@ impl CrackTable {
         let location = self
             .location_mm
             .ok_or_else(|| missing(source, "crack.location_mm", &why))?;
-        let c45 = match self.c45.as_deref().unwrap_or("full") {
-            "full" => C45Convention::Full,
-            "table" => C45Convention::Table,
-            other => return Err(Error::unknown("crack.c45", other, C45Convention::NAMES)),
-        };
+        let c45 = C45Convention::parse(self.c45.as_deref().unwrap_or("full"))?;
         // Crack::new checks depth and location; for a notch the location
         // bound leaves room for the notch width before the shaft end.
         let crack = Crack::new(model, depth, location, c45, rig)?.with_breathing(breathing)?;

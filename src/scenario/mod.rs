@@ -128,6 +128,15 @@ impl Scenario {
         Scenario::from_toml(&text, &path.display().to_string(), overrides)
     }
 
+    /// The run's faults: the crack and the loads beside it.
+    pub fn faults(&self) -> crate::faults::Faults<'_> {
+        crate::faults::Faults {
+            crack: &self.crack,
+            misalignment: self.misalignment.as_ref(),
+            rub: self.rub,
+        }
+    }
+
     /// The speed profile this scenario runs.
     pub fn profile(&self) -> Profile {
         Profile::new(&self.speed)
@@ -243,8 +252,8 @@ impl Scenario {
 
 /// Splits a `--set` argument `key=value` at the first `=`.
 pub fn parse_override(arg: &str) -> Result<(String, String)> {
-    let bad = |why: &str| Error::Parse {
-        context: format!("--set {arg:?}"),
+    let bad = |why: &str| Error::Syntax {
+        input: format!("--set {arg:?}"),
         message: format!("{why}; expects key=value with a dotted key, e.g. crack.depth_pct=30"),
     };
     let (key, value) = arg.split_once('=').ok_or_else(|| bad("no '='"))?;
@@ -286,8 +295,8 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: &str) -> Result<()> {
         here = match entry {
             toml::Value::Table(t) => t,
             _ => {
-                return Err(Error::Parse {
-                    context: format!("--set {key}={value}"),
+                return Err(Error::Toml {
+                    document: format!("--set {key}={value}"),
                     message: format!("{} is a value, not a table", parts[..=i].join(".")),
                 });
             }
@@ -298,8 +307,8 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: &str) -> Result<()> {
 }
 
 fn parse_error(context: &str, e: toml::de::Error) -> Error {
-    Error::Parse {
-        context: context.to_string(),
+    Error::Toml {
+        document: context.to_string(),
         message: e.to_string().trim_end().to_string(),
     }
 }
@@ -431,8 +440,8 @@ impl ScenarioFile {
 
 /// A key the chosen variant needs but the file leaves out.
 fn missing(source: &str, field: &str, why: &str) -> Error {
-    Error::Parse {
-        context: source.to_string(),
+    Error::Toml {
+        document: source.to_string(),
         message: format!("{field} is required {why}"),
     }
 }
@@ -440,8 +449,8 @@ fn missing(source: &str, field: &str, why: &str) -> Error {
 /// A key that does not apply to the chosen variant: rejected rather than
 /// ignored, since its author evidently expected it to do something.
 fn not_applicable(source: &str, field: &str, why: &str) -> Error {
-    Error::Parse {
-        context: source.to_string(),
+    Error::Conflict {
+        settings: source.to_string(),
         message: format!("{field} does not apply {why}"),
     }
 }

@@ -1,24 +1,14 @@
 //! The `[noise]` table: white probe noise, stated in exactly one of three
 //! quantities (tilt, gap or voltage RMS), and the ADC's resolution and input
 //! range, which must hold the probes' static output. The noise model itself
-//! is in `daq::noise`, which re-exports [`NoiseLevel`].
+//! and the level it is stated in ([`NoiseLevel`]) are in `daq::noise`.
 
 use serde::{Deserialize, Serialize};
 
 use super::ProbeSpec;
 use super::units::{MV, UM, num};
+pub use crate::daq::NoiseLevel;
 use crate::error::{Error, Result, check_range};
-
-/// White Gaussian noise per probe, in whichever quantity the user thinks in.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum NoiseLevel {
-    /// Equivalent tilt resolution [rad RMS].
-    TiltRadRms(f64),
-    /// Gap noise [m RMS].
-    GapMRms(f64),
-    /// Output voltage noise [V RMS].
-    VoltageVRms(f64),
-}
 
 /// Noise and the ADC.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,8 +49,8 @@ impl NoiseTable {
         .map(|(k, _)| *k)
         .collect();
         if given.len() != 1 {
-            return Err(Error::Parse {
-                context: source.to_string(),
+            return Err(Error::Conflict {
+                settings: source.to_string(),
                 message: format!(
                     "give exactly one of noise.tilt_rad_rms, noise.gap_um_rms or \
                      noise.voltage_mv_rms (0 for noise-free); {}",

@@ -195,8 +195,8 @@ impl SpeedTable {
         };
         let levels_hz = match (&self.speeds_hz, self.step_hz) {
             (Some(_), Some(_)) => {
-                return Err(Error::Parse {
-                    context: source.to_string(),
+                return Err(Error::Conflict {
+                    settings: source.to_string(),
                     message: "speed.speeds_hz and speed.step_hz are alternatives: give one".into(),
                 });
             }

@@ -218,8 +218,8 @@ impl Sweep {
     pub fn from_file(path: &Path) -> Result<Sweep> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let source = path.display().to_string();
-        let parse = |message: String| Error::Parse {
-            context: source.clone(),
+        let parse = |message: String| Error::Toml {
+            document: source.clone(),
             message,
         };
         let file: SweepFile =
@@ -299,8 +299,8 @@ impl Sweep {
             std::fs::read_to_string(&base_path).map_err(|e| Error::io(&base_path, e))?;
         // Read the seed now so that `cases` cannot fail; the rest of the
         // base is checked case by case in `validate_all`.
-        toml::from_str::<toml::Table>(&base_text).map_err(|e| Error::Parse {
-            context: base_path.display().to_string(),
+        toml::from_str::<toml::Table>(&base_text).map_err(|e| Error::Toml {
+            document: base_path.display().to_string(),
             message: e.to_string().trim_end().to_string(),
         })?;
         Ok(Sweep {
@@ -423,8 +423,8 @@ impl Sweep {
     /// simulation; the error names the case and the key.
     pub fn validate_all(&self) -> Result<()> {
         for case in self.cases() {
-            self.scenario(&case).map_err(|e| Error::Parse {
-                context: format!("sweep {}, case {}", self.name, case.id),
+            self.scenario(&case).map_err(|e| Error::Toml {
+                document: format!("sweep {}, case {}", self.name, case.id),
                 message: e.to_string(),
             })?;
         }

@@ -116,7 +116,7 @@ impl ModelReport {
         }
         let at_speed = match speed_hz {
             Some(n) => {
-                crate::error::check_positive("--speed-hz", n, 10_000.0, "Hz")?;
+                crate::error::check_positive("speed_hz", n, 10_000.0, "Hz")?;
                 let ss = rotor.steady_state(n);
                 let modes = rotor.modes(n);
                 let stab = rotor.stability(n);
