@@ -21,7 +21,18 @@ use rub::RubSpec;
 
 /// What a run is diagnosed as: the truth's label and the analyzer's answer.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, Default,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    Default,
+    clap::ValueEnum,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum FaultClass {
@@ -45,6 +56,8 @@ impl FaultClass {
         FaultClass::Unknown,
     ];
 
+    /// The class's name, as [`clap::ValueEnum`] and serde spell it (a test
+    /// checks: a `&'static str` cannot come from the derive itself).
     pub fn name(self) -> &'static str {
         match self {
             FaultClass::None => "none",
@@ -57,7 +70,7 @@ impl FaultClass {
 
     /// Parses a class name as [`name`](Self::name) writes it.
     pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|c| c.name() == s)
+        <Self as clap::ValueEnum>::from_str(s, false).ok()
     }
 }
 
@@ -190,5 +203,25 @@ pub fn record_measured(
             }
             _ => {}
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FaultClass;
+
+    /// `ALL`, `name` and the derives are spellings of one table: they agree.
+    #[test]
+    fn class_names_agree_with_the_derives() {
+        assert_eq!(
+            &FaultClass::ALL[..],
+            <FaultClass as clap::ValueEnum>::value_variants()
+        );
+        for c in FaultClass::ALL {
+            assert_eq!(c.name(), crate::names::name(&c));
+            assert_eq!(serde_json::to_value(c).unwrap(), c.name());
+            assert_eq!(FaultClass::parse(c.name()), Some(c));
+        }
+        assert_eq!(FaultClass::parse("Crack"), None);
     }
 }

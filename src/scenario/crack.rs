@@ -91,7 +91,7 @@ impl CrackTable {
             depth_pct: Some(super::units::edge(crack.depth_ratio, |p| p / 100.0, 100.0)),
             location_mm: Some(MM.edge(crack.location)),
             c45: Some(crack.convention.name().into()),
-            breathing: (!crack.breathing.is_gaping()).then(|| crack.breathing.name().into()),
+            breathing: (!crack.breathing.is_gaping()).then(|| crack.breathing.name()),
             breathing_open_deg: match crack.breathing {
                 Breathing::Cosine { open_rad } => Some(DEG.edge(open_rad)),
                 _ => None,

@@ -37,15 +37,30 @@ pub enum SpeedPlan {
     Tap { record_s: f64 },
 }
 
+/// The profiles by name, without their parameters: the one table of the
+/// names `speed.profile` takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlanKind {
+    Ramp,
+    Dwell,
+    Constant,
+    Tap,
+}
+
 impl SpeedPlan {
-    /// The name used for `speed.profile` in scenario files.
-    pub fn name(&self) -> &'static str {
+    /// The profile without its parameters.
+    pub fn kind(&self) -> PlanKind {
         match self {
-            SpeedPlan::Ramp { .. } => "ramp",
-            SpeedPlan::Dwell { .. } => "dwell",
-            SpeedPlan::Constant { .. } => "constant",
-            SpeedPlan::Tap { .. } => "tap",
+            SpeedPlan::Ramp { .. } => PlanKind::Ramp,
+            SpeedPlan::Dwell { .. } => PlanKind::Dwell,
+            SpeedPlan::Constant { .. } => PlanKind::Constant,
+            SpeedPlan::Tap { .. } => PlanKind::Tap,
         }
+    }
+
+    /// The name used for `speed.profile` in scenario files.
+    pub fn name(&self) -> String {
+        crate::names::name(&self.kind())
     }
 }
 

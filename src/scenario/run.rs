@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// What to do when the rotor goes unstable during the run (internal damping
 /// above the forward critical speed, docs/design.md, convention 8).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum OnUnstable {
     /// Stop with a message that says where and why.
     Error,
@@ -14,13 +14,9 @@ pub enum OnUnstable {
 }
 
 impl OnUnstable {
-    pub const NAMES: &'static [&'static str] = &["error", "record"];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            OnUnstable::Error => "error",
-            OnUnstable::Record => "record",
-        }
+    /// The name `run.on_unstable` takes.
+    pub fn name(self) -> String {
+        crate::names::name(&self)
     }
 }
 
@@ -28,6 +24,15 @@ impl OnUnstable {
 #[serde(deny_unknown_fields)]
 pub(super) struct RunTable {
     pub(super) on_unstable: Option<String>,
+}
+
+impl RunTable {
+    pub(super) fn validate(&self) -> crate::Result<OnUnstable> {
+        crate::names::parse(
+            "run.on_unstable",
+            self.on_unstable.as_deref().unwrap_or("error"),
+        )
+    }
 }
 
 #[cfg(test)]

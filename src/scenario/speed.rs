@@ -6,9 +6,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::profile::PlanKind;
 use super::units::num;
 use super::{Profile, SpeedPlan, missing, not_applicable};
 use crate::error::{Error, Result, check_positive, check_range};
+use crate::names;
 
 /// Longest run a scenario may describe [s].
 pub const MAX_DURATION_S: f64 = 3600.0;
@@ -18,7 +20,7 @@ pub const MAX_SPEED_HZ: f64 = 500.0;
 const MAX_DWELL_LEVELS: usize = 100_000;
 
 /// How the simulation starts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum StartFrom {
     /// From the steady response at the first speed: no start-up transient.
     Steady,
@@ -27,13 +29,9 @@ pub enum StartFrom {
 }
 
 impl StartFrom {
-    pub const NAMES: &'static [&'static str] = &["steady", "rest"];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            StartFrom::Steady => "steady",
-            StartFrom::Rest => "rest",
-        }
+    /// The name `speed.start_from` takes.
+    pub fn name(self) -> String {
+        names::name(&self)
     }
 }
 
@@ -71,112 +69,128 @@ fn check_speed(field: &str, v: f64) -> Result<f64> {
 }
 
 impl SpeedTable {
+    /// The profile `speed.profile` names.
+    pub(super) fn kind(&self) -> Result<PlanKind> {
+        names::parse("speed.profile", &self.profile)
+    }
+
     pub(super) fn validate(&self, source: &str) -> Result<(SpeedPlan, StartFrom)> {
-        let start_from = match self.start_from.as_deref().unwrap_or("steady") {
-            "steady" => StartFrom::Steady,
-            "rest" => StartFrom::Rest,
-            other => return Err(Error::unknown("speed.start_from", other, StartFrom::NAMES)),
-        };
+        let start_from = names::parse(
+            "speed.start_from",
+            self.start_from.as_deref().unwrap_or("steady"),
+        )?;
         let why = format!("to speed.profile = {:?}", self.profile);
-        let need = |field: &str, v: Option<f64>| {
-            v.ok_or_else(|| {
-                missing(
-                    source,
-                    field,
-                    &format!("for speed.profile = {:?}", self.profile),
-                )
-            })
-        };
-        let reject = |fields: &[(&str, bool)]| -> Result<()> {
-            match fields.iter().find(|(_, given)| *given) {
-                Some((field, _)) => Err(not_applicable(source, field, &why)),
-                None => Ok(()),
-            }
-        };
-        let plan = match self.profile.as_str() {
-            "ramp" => {
-                reject(&[
-                    ("speed.duration_s", self.duration_s.is_some()),
-                    ("speed.step_hz", self.step_hz.is_some()),
-                    ("speed.speeds_hz", self.speeds_hz.is_some()),
-                    ("speed.settle_s", self.settle_s.is_some()),
-                    ("speed.record_s", self.record_s.is_some()),
-                    (
-                        "speed.transition_rate_hz_per_s",
-                        self.transition_rate_hz_per_s.is_some(),
-                    ),
-                ])?;
-                let start_hz =
-                    check_speed("speed.start_hz", need("speed.start_hz", self.start_hz)?)?;
-                let end_hz = check_speed("speed.end_hz", need("speed.end_hz", self.end_hz)?)?;
-                let rate = check_positive(
-                    "speed.rate_hz_per_s",
-                    need("speed.rate_hz_per_s", self.rate_hz_per_s)?,
-                    1000.0,
-                    "Hz/s",
-                )?;
-                if start_hz == end_hz {
-                    return Err(Error::range(
-                        "speed.end_hz",
-                        end_hz,
-                        "must differ from speed.start_hz for a ramp (use profile = \"constant\")",
-                    ));
-                }
-                let duration = (end_hz - start_hz).abs() / rate;
-                if duration > MAX_DURATION_S {
-                    return Err(Error::range(
-                        "speed.rate_hz_per_s",
-                        rate,
-                        format!(
-                            "must be at least {} Hz/s so that the ramp from {start_hz} to {end_hz} Hz \
-                             lasts at most {MAX_DURATION_S} s (it would last {} s)",
-                            num((end_hz - start_hz).abs() / MAX_DURATION_S),
-                            num(duration)
-                        ),
-                    ));
-                }
-                SpeedPlan::Ramp {
-                    start_hz,
-                    end_hz,
-                    rate_hz_per_s: rate,
-                }
-            }
-            "constant" => {
-                reject(&[
-                    ("speed.end_hz", self.end_hz.is_some()),
-                    ("speed.rate_hz_per_s", self.rate_hz_per_s.is_some()),
-                    ("speed.step_hz", self.step_hz.is_some()),
-                    ("speed.speeds_hz", self.speeds_hz.is_some()),
-                    ("speed.settle_s", self.settle_s.is_some()),
-                    ("speed.record_s", self.record_s.is_some()),
-                    (
-                        "speed.transition_rate_hz_per_s",
-                        self.transition_rate_hz_per_s.is_some(),
-                    ),
-                ])?;
-                SpeedPlan::Constant {
-                    speed_hz: check_speed(
-                        "speed.start_hz",
-                        need("speed.start_hz", self.start_hz)?,
-                    )?,
-                    duration_s: check_positive(
-                        "speed.duration_s",
-                        need("speed.duration_s", self.duration_s)?,
-                        MAX_DURATION_S,
-                        "s",
-                    )?,
-                }
-            }
-            "dwell" => self.dwell(source, &why)?,
-            other => {
-                return Err(Error::unknown(
-                    "speed.profile",
-                    other,
-                    &["ramp", "dwell", "constant", "tap"],
+        let plan = match self.kind()? {
+            PlanKind::Ramp => self.ramp(source, &why)?,
+            PlanKind::Constant => self.constant(source, &why)?,
+            PlanKind::Dwell => self.dwell(source, &why)?,
+            // The scenario plans a tap test from its `[tap]` table.
+            PlanKind::Tap => {
+                return Err(Error::Model(
+                    "a tap test's speed plan comes from its [tap] table".into(),
                 ));
             }
         };
         Ok((plan, start_from))
+    }
+
+    /// The key of the profile that is given, refused as not applying to
+    /// this one (`why`).
+    fn reject(&self, source: &str, why: &str, fields: &[(&str, bool)]) -> Result<()> {
+        match fields.iter().find(|(_, given)| *given) {
+            Some((field, _)) => Err(not_applicable(source, field, why)),
+            None => Ok(()),
+        }
+    }
+
+    /// Whether each key only a dwell takes is given.
+    fn dwell_keys(&self) -> [(&'static str, bool); 5] {
+        [
+            ("speed.step_hz", self.step_hz.is_some()),
+            ("speed.speeds_hz", self.speeds_hz.is_some()),
+            ("speed.settle_s", self.settle_s.is_some()),
+            ("speed.record_s", self.record_s.is_some()),
+            (
+                "speed.transition_rate_hz_per_s",
+                self.transition_rate_hz_per_s.is_some(),
+            ),
+        ]
+    }
+
+    /// `v`, or that `field` is required by this profile.
+    fn need(&self, source: &str, field: &str, v: Option<f64>) -> Result<f64> {
+        v.ok_or_else(|| {
+            missing(
+                source,
+                field,
+                &format!("for speed.profile = {:?}", self.profile),
+            )
+        })
+    }
+
+    fn ramp(&self, source: &str, why: &str) -> Result<SpeedPlan> {
+        self.reject(
+            source,
+            why,
+            &[("speed.duration_s", self.duration_s.is_some())],
+        )?;
+        self.reject(source, why, &self.dwell_keys())?;
+        let need = |field: &str, v: Option<f64>| self.need(source, field, v);
+        let start_hz = check_speed("speed.start_hz", need("speed.start_hz", self.start_hz)?)?;
+        let end_hz = check_speed("speed.end_hz", need("speed.end_hz", self.end_hz)?)?;
+        let rate = check_positive(
+            "speed.rate_hz_per_s",
+            need("speed.rate_hz_per_s", self.rate_hz_per_s)?,
+            1000.0,
+            "Hz/s",
+        )?;
+        if start_hz == end_hz {
+            return Err(Error::range(
+                "speed.end_hz",
+                end_hz,
+                "must differ from speed.start_hz for a ramp (use profile = \"constant\")",
+            ));
+        }
+        let duration = (end_hz - start_hz).abs() / rate;
+        if duration > MAX_DURATION_S {
+            return Err(Error::range(
+                "speed.rate_hz_per_s",
+                rate,
+                format!(
+                    "must be at least {} Hz/s so that the ramp from {start_hz} to {end_hz} Hz \
+                     lasts at most {MAX_DURATION_S} s (it would last {} s)",
+                    num((end_hz - start_hz).abs() / MAX_DURATION_S),
+                    num(duration)
+                ),
+            ));
+        }
+        Ok(SpeedPlan::Ramp {
+            start_hz,
+            end_hz,
+            rate_hz_per_s: rate,
+        })
+    }
+
+    fn constant(&self, source: &str, why: &str) -> Result<SpeedPlan> {
+        self.reject(
+            source,
+            why,
+            &[
+                ("speed.end_hz", self.end_hz.is_some()),
+                ("speed.rate_hz_per_s", self.rate_hz_per_s.is_some()),
+            ],
+        )?;
+        self.reject(source, why, &self.dwell_keys())?;
+        let need = |field: &str, v: Option<f64>| self.need(source, field, v);
+        Ok(SpeedPlan::Constant {
+            speed_hz: check_speed("speed.start_hz", need("speed.start_hz", self.start_hz)?)?,
+            duration_s: check_positive(
+                "speed.duration_s",
+                need("speed.duration_s", self.duration_s)?,
+                MAX_DURATION_S,
+                "s",
+            )?,
+        })
     }
 
     fn dwell(&self, source: &str, why: &str) -> Result<SpeedPlan> {

@@ -6,8 +6,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::speed::SpeedTable;
 use super::units::{DEG, MM};
-use super::{SpeedPlan, SpeedTable, not_applicable};
+use super::{SpeedPlan, not_applicable};
 use crate::dynamics::rest::Tap;
 use crate::error::{Result, check_positive, check_range};
 use crate::rig::Rig;
