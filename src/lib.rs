@@ -33,12 +33,13 @@ pub mod error;
 pub mod faults;
 pub mod figures;
 pub mod maps;
+pub mod model_summary;
+pub mod names;
 /// The charts, from the `crackrig-plot` workspace crate (crates/plot).
 pub use crackrig_plot as plot;
 pub mod quadrature;
 pub mod record;
 pub mod replay;
-pub mod report;
 pub mod rig;
 pub mod scenario;
 pub mod simulate;
