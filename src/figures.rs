@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::cli::write_atomically;
+use crate::output::write_atomically;
 use crate::dynamics::{Campbell, Rotor, Whirl};
 use crate::error::{Error, Result};
 use crate::maps::{Locus, Map, MapPoint};

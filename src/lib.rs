@@ -19,7 +19,8 @@
 //! - [`diagnose`]: crack depth and location from the 2X curve (the paper's method and a fit), and scoring
 //! - [`replay`]: recordings played back in real time to stdout, UDP or a Foxglove WebSocket server
 //! - [`plot`]: charts of all of the above
-//! - [`cli`]: range syntax and output helpers shared by the binaries
+//! - [`output`]: output files that appear whole or not at all
+//! - [`cli`]: what only the binaries share: range syntax, stdout, exit statuses
 
 pub mod analysis;
 pub mod calibrate;
@@ -33,6 +34,7 @@ pub mod error;
 pub mod faults;
 pub mod figures;
 pub mod maps;
+pub mod output;
 pub mod plot;
 pub mod quadrature;
 pub mod record;

@@ -13,7 +13,7 @@ use crackrig::Error;
 use crackrig::calibrate::rig_file::CalibratedRig;
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::stdout::Printer;
-use crackrig::cli::{check_outputs, create_output_dir};
+use crackrig::output::{check_outputs, create_output_dir};
 use crackrig::crack::{C45Convention, CrackModel};
 use crackrig::diagnose::score::{self, FileScore, Tolerance};
 use crackrig::diagnose::{self, Method, Options};
@@ -249,7 +249,7 @@ fn run_calibrate(a: CalibrateArgs, out: &mut Printer) -> anyhow::Result<Status> 
     let files: Vec<&Path> = a.files.iter().map(PathBuf::as_path).collect();
     let outcome = crackrig::calibrate::session::calibrate(&files)?;
     let text = outcome.rig.to_toml();
-    crackrig::cli::write_atomically(&a.output, |tmp| {
+    crackrig::output::write_atomically(&a.output, |tmp| {
         std::fs::write(tmp, &text).map_err(|e| Error::io(tmp, e))
     })?;
     eprintln!("wrote {}", a.output.display());
@@ -383,14 +383,14 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
             create_output_dir("--output", dir)?;
             let [results, summary, by_crack, confusion, report_md] =
                 SCORE_FILES.map(|f| dir.join(f));
-            crackrig::cli::write_csv(&results, &report.files)?;
-            crackrig::cli::write_csv(&summary, &report.by_noise)?;
-            crackrig::cli::write_csv(&by_crack, &report.by_crack)?;
-            crackrig::cli::write_text(
+            crackrig::output::write_csv(&results, &report.files)?;
+            crackrig::output::write_csv(&summary, &report.by_noise)?;
+            crackrig::output::write_csv(&by_crack, &report.by_crack)?;
+            crackrig::output::write_text(
                 &confusion,
                 &(serde_json::to_string_pretty(&report.confusion)? + "\n"),
             )?;
-            crackrig::cli::write_text(&report_md, &md)?;
+            crackrig::output::write_text(&report_md, &md)?;
             let plots = crackrig::diagnose::plots::score_plots(&report, dir)?;
             eprintln!(
                 "scored {} files into {} (results.csv, summary.csv, by-crack.csv, confusion.json, report.md, {})",

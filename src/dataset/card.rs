@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::schema::{MANIFEST_COLUMNS, TOPICS, TRUTH_KEYS};
 use super::sources::{self, Source};
 use super::{MANIFEST, factor_column, sha256_file};
-use crate::cli::write_text;
+use crate::output::write_text;
 use crate::error::{Error, Result};
 use crate::rig::round_edge;
 use crate::scenario::Sweep;

@@ -26,7 +26,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::write_atomically;
+use crate::output::write_atomically;
 use crate::error::{Error, Result};
 use crate::scenario::{Case, Sweep};
 use crate::simulate::{Options, simulate};

@@ -14,7 +14,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{CARD, MANIFEST, sha256_bytes};
-use crate::cli::write_text;
+use crate::output::write_text;
 use crate::error::{Error, Result};
 use crate::scenario::Sweep;
 

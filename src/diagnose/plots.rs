@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::cli::write_atomically;
+use crate::output::write_atomically;
 use crate::error::{Error, Result};
 use crate::maps;
 use crate::plot::{
@@ -42,7 +42,7 @@ const DIAGNOSIS_PLOTS: [&str; 3] = ["bode-2x-fit", "bode-2x-phase-fit", "map-can
 const SCORE_PLOTS: [&str; 2] = ["accuracy.png", "error.png"];
 
 /// Every file [`diagnosis_plots`] may write into `dir`, for the overwrite
-/// check before work starts ([`crate::cli::check_outputs`]).
+/// check before work starts ([`crate::output::check_outputs`]).
 pub fn diagnosis_plot_paths(dir: &Path, ext: &str) -> Vec<PathBuf> {
     let mut paths: Vec<PathBuf> = DIAGNOSIS_PLOTS
         .iter()

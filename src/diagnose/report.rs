@@ -37,7 +37,7 @@ use nalgebra::Complex;
 
 use crate::analysis::spectrum::{self, FullSpectrum, SpectrumWindow};
 use crate::analysis::{Analysis, ProfileKind, TiltSeries, bode};
-use crate::cli::write_atomically;
+use crate::output::write_atomically;
 use crate::daq::RevolutionSummary;
 use crate::dynamics::harmonic::Harmonic;
 use crate::error::{Error, Result};
@@ -176,7 +176,7 @@ const PLOTS: [&str; 5] = ["bode", "polar-2x", "orbit", "cascade", "full-spectrum
 
 /// Every file [`report_plots`] may write into `out_dir` (the orbit, cascade
 /// and full spectrum only with the tilt series): what a command checks
-/// before it starts work ([`crate::cli::check_outputs`]).
+/// before it starts work ([`crate::output::check_outputs`]).
 pub fn plot_paths(out_dir: &Path, format: &str) -> Vec<PathBuf> {
     PLOTS
         .iter()

@@ -87,10 +87,10 @@ impl WriteSummary {
 
 impl RecordWriter {
     /// Creates the file under a temporary sibling name
-    /// ([`crate::cli::claim_temp_sibling`]); the schemas and channels are
+    /// ([`crate::output::claim_temp_sibling`]); the schemas and channels are
     /// registered with the first message.
     pub fn create(path: &Path) -> Result<RecordWriter> {
-        crate::cli::check_output_dir(path)?;
+        crate::output::check_output_dir(path)?;
         // The finished file is renamed onto `path`: refuse at once what
         // that rename would fail on (a directory) or should not replace (a
         // device such as /dev/full, a FIFO), rather than after the run.
@@ -106,7 +106,7 @@ impl RecordWriter {
                 ),
             ));
         }
-        let tmp = crate::cli::claim_temp_sibling(path);
+        let tmp = crate::output::claim_temp_sibling(path);
         let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
         // From here on, Drop removes `tmp` on any error.
         let mut w = RecordWriter {
@@ -417,7 +417,7 @@ mod tests {
         let path = dir.path().join("run.mcap");
         {
             let mut w = RecordWriter::create(&path).unwrap();
-            let tmp = crate::cli::temp_sibling(&path);
+            let tmp = crate::output::temp_sibling(&path);
             assert!(tmp.exists());
             for b in testutil::probe_blocks(50) {
                 w.probes(&b).unwrap();
@@ -425,7 +425,7 @@ mod tests {
             assert!(!path.exists());
         }
         assert!(!path.exists());
-        assert!(!crate::cli::temp_sibling(&path).exists());
+        assert!(!crate::output::temp_sibling(&path).exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 

@@ -145,7 +145,7 @@ fn a_file_being_written_is_incomplete_but_its_prefix_reads() {
     for b in &blocks {
         w.probes(b).unwrap();
     }
-    let tmp = crate::cli::temp_sibling(&path);
+    let tmp = crate::output::temp_sibling(&path);
     let err = Recording::open(&tmp).unwrap_err().to_string();
     assert!(
         err.contains("(no footer): the file is incomplete or still being written"),
