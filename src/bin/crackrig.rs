@@ -11,8 +11,11 @@ use crackrig::cli::exit::{self, Status};
 use crackrig::cli::parse_range;
 use crackrig::cli::stdout::Printer;
 use crackrig::crack::{C45Convention, Crack, CrackModel};
-use crackrig::dynamics::{Rotor, Whirl};
+use crackrig::dataset::Shard;
+use crackrig::dynamics::Rotor;
+use crackrig::dynamics::campbell_table::CampbellTable;
 use crackrig::output::{check_outputs, write_csv};
+use crackrig::replay::{Destination, Format, Pattern, ReplayOptions, Target, TopicFilter};
 use crackrig::report::ModelReport;
 use crackrig::rig::rig_from_arg;
 use crackrig::scenario::{Scenario, Sweep, parse_override};
@@ -80,8 +83,8 @@ struct SweepArgs {
     #[arg(long, default_value_t = 0)]
     jobs: usize,
     /// Write only shard K of N (cases with index % N == K - 1), e.g. 2/8
-    #[arg(long, default_value = "1/1")]
-    shard: String,
+    #[arg(long, default_value = "1/1", value_parser = Shard::parse)]
+    shard: Shard,
     /// Join the shard manifests of the output directory into manifest.csv and DATASET.md
     #[arg(long, conflicts_with = "verify")]
     merge: bool,
@@ -142,11 +145,11 @@ struct ReplayArgs {
     #[arg(long)]
     include_truth: bool,
     /// Where to: stdout, udp://HOST:PORT or ws://HOST:PORT (host defaults to 127.0.0.1)
-    #[arg(long, default_value = "stdout")]
-    to: String,
+    #[arg(long, default_value = "stdout", value_parser = parse_target)]
+    to: Target,
     /// With --to stdout: ndjson (one JSON object per message) or csv (one row per probe sample)
-    #[arg(long, default_value = "ndjson")]
-    format: String,
+    #[arg(long, value_enum, default_value_t = Format::Ndjson)]
+    format: Format,
     /// Play the intact prefix of a file that is incomplete (still being written or cut short)
     #[arg(long)]
     allow_incomplete: bool,
@@ -167,8 +170,8 @@ struct RigArgs {
     #[arg(long, default_value = "paper")]
     rig: String,
     /// c45 convention of the GFC local compliance: full (integral over the crack) or table (literature tables)
-    #[arg(long, default_value = "full")]
-    c45: String,
+    #[arg(long, value_enum, default_value_t = C45Convention::Full)]
+    c45: C45Convention,
 }
 
 #[derive(Args)]
@@ -176,8 +179,8 @@ struct CrackArgs {
     #[command(flatten)]
     rig: RigArgs,
     /// Crack model: none, notch or gfc
-    #[arg(long, default_value = "none")]
-    crack: String,
+    #[arg(long, value_enum, default_value_t = CrackModel::None)]
+    crack: CrackModel,
     /// Crack depth in % of the shaft diameter (0 to 60)
     #[arg(long, default_value_t = 40.0)]
     depth_pct: f64,
@@ -221,8 +224,8 @@ struct MapArgs {
     #[command(flatten)]
     rig: RigArgs,
     /// Crack model: notch or gfc
-    #[arg(long)]
-    crack: String,
+    #[arg(long, value_enum)]
+    crack: CrackModel,
     /// Depths in % of the diameter, start:stop:step
     #[arg(long, default_value = "0:60:1")]
     depth_pct: String,
@@ -247,8 +250,8 @@ struct LocusArgs {
     #[command(flatten)]
     rig: RigArgs,
     /// Crack model: notch or gfc
-    #[arg(long, default_value = "gfc")]
-    crack: String,
+    #[arg(long, value_enum, default_value_t = CrackModel::Gfc)]
+    crack: CrackModel,
     /// 2X resonance shaft speed of the contour [Hz]
     #[arg(long)]
     resonance_hz: f64,
@@ -288,29 +291,83 @@ fn run(cli: Cli, out: &mut Printer) -> anyhow::Result<Status> {
     Ok(Status::Success)
 }
 
+/// The library's names of the replay options and the sinks' settings, as
+/// the flags of `crackrig replay` name them.
+const REPLAY_FLAGS: &[(&str, &str)] = &[
+    ("rate", "--rate"),
+    ("delay_s", "--delay"),
+    ("duration_s", "--duration"),
+    ("start_offset_s", "--start-offset"),
+    ("to", "--to"),
+    ("to port", "--to port"),
+    ("to udp port", "--to udp port"),
+    ("to udp datagram size", "--to udp datagram size"),
+    (
+        "to udp topic and schema name",
+        "--to udp topic and schema name",
+    ),
+];
+
+/// `--to` as clap parses it: a bad target is a usage error (exit 2).
+fn parse_target(s: &str) -> Result<Target, Error> {
+    s.parse::<Target>().map_err(|e| e.renamed(REPLAY_FLAGS))
+}
+
+/// `--to` with the flags that only some targets take.
+fn destination(a: &ReplayArgs) -> Result<Destination, Error> {
+    let conflict = |settings: &str, message: String| Error::Conflict {
+        settings: settings.into(),
+        message,
+    };
+    if a.format == Format::Csv && a.to != Target::Stdout {
+        return Err(conflict(
+            "--format csv",
+            format!(
+                "applies to --to stdout only; {} sends each message's stored protobuf bytes",
+                a.to
+            ),
+        ));
+    }
+    match a.to {
+        Target::Ws(addr) => Ok(Destination::Ws {
+            addr,
+            wait_for_subscriber: a.wait_for_subscriber,
+        }),
+        t if a.wait_for_subscriber => Err(conflict(
+            "--wait-for-subscriber",
+            format!("applies to --to ws only, not to {t}"),
+        )),
+        Target::Stdout => Ok(Destination::Stdout(a.format)),
+        Target::Udp(addr) => Ok(Destination::Udp(addr)),
+    }
+}
+
 /// Exits 130 after Ctrl-C (as shells report SIGINT), 0 otherwise, also when
 /// the consumer closed the pipe.
 fn replay(a: ReplayArgs) -> anyhow::Result<Status> {
-    let opts = crackrig::replay::ReplayOptions {
+    let patterns = |flag: &str, given: &[String]| -> Result<Vec<Pattern>, Error> {
+        given.iter().map(|p| Pattern::parse(flag, p)).collect()
+    };
+    let opts = ReplayOptions {
+        to: destination(&a)?,
+        topics: TopicFilter {
+            include: patterns("--topics", &a.topics)?,
+            exclude: patterns("--exclude-topics", &a.exclude_topics)?,
+            include_truth: a.include_truth,
+        },
         file: a.file,
-        rate: a.rate,
-        max_rate: a.max_rate,
+        rate: (!a.max_rate).then_some(a.rate),
         looping: a.looping,
         delay_s: a.delay,
         start_offset_s: a.start_offset,
         duration_s: a.duration,
-        topics: a.topics,
-        exclude_topics: a.exclude_topics,
-        include_truth: a.include_truth,
         allow_incomplete: a.allow_incomplete,
         check: a.check,
-        to: a.to,
-        format: a.format,
-        wait_for_subscriber: a.wait_for_subscriber,
         quiet: a.quiet,
     };
-    let report = crackrig::replay::run(&opts, &mut std::io::stderr())?;
-    Ok(match report.ending {
+    let tally = crackrig::replay::run(&opts, &mut std::io::stderr())
+        .map_err(|e| e.renamed(REPLAY_FLAGS))?;
+    Ok(match tally.ending {
         crackrig::replay::Ending::Interrupted => Status::Interrupted,
         _ => Status::Success,
     })
@@ -405,9 +462,8 @@ fn sweep(a: SweepArgs, out: &mut Printer) -> anyhow::Result<()> {
         anyhow::bail!("give a sweep file (or --merge to join shard manifests)");
     };
     let sweep = Sweep::from_file(path)?;
-    let shard = dataset::Shard::parse(&a.shard)?;
     let t0 = std::time::Instant::now();
-    let s = dataset::run_sweep(&sweep, output, a.jobs, shard, true)?;
+    let s = dataset::run_sweep(&sweep, output, a.jobs, a.shard, true)?;
     if let Some(note) = &s.manifest_note {
         eprintln!(
             "note: the existing manifest was not usable ({note}); kept files were checked without it"
@@ -475,9 +531,7 @@ fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
 
 fn rotor(a: &CrackArgs) -> anyhow::Result<Rotor> {
     let rig = rig_from_arg(&a.rig.rig)?;
-    let model = CrackModel::parse(&a.crack)?;
-    let conv = C45Convention::parse(&a.rig.c45)?;
-    let crack = Crack::new(model, a.depth_pct, a.location_mm, conv, &rig)?;
+    let crack = Crack::new(a.crack, a.depth_pct, a.location_mm, a.rig.c45, &rig)?;
     Ok(Rotor::new(&rig, &crack)?)
 }
 
@@ -495,60 +549,27 @@ fn model(a: ModelArgs, out: &mut Printer) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[derive(serde::Serialize)]
-struct CampbellRow {
-    speed_hz: f64,
-    forward_1_hz: f64,
-    backward_1_hz: f64,
-    forward_2_hz: f64,
-    backward_2_hz: f64,
-    stable: bool,
-}
-
 fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
     check_outputs(&outputs(&[&a.output, &a.plot]), a.force)?;
     let rotor = rotor(&a.crack)?;
     let speeds = parse_range("--speeds-hz", &a.speeds_hz)?;
-    if let Some(bad) = speeds.iter().find(|s| **s < 0.0 || **s > 10_000.0) {
-        anyhow::bail!("--speeds-hz = {bad} is out of range: speeds must be between 0 and 10000 Hz");
-    }
-    let c = rotor.campbell(&speeds);
-    let rows: Vec<CampbellRow> = (0..speeds.len())
-        .map(|i| {
-            let m = &c.modes[i];
-            let f = |w: Whirl, k: usize| {
-                let list = if w == Whirl::Forward {
-                    &m.forward
-                } else {
-                    &m.backward
-                };
-                list.get(k).map_or(f64::NAN, |x| x.freq_hz)
-            };
-            CampbellRow {
-                speed_hz: speeds[i],
-                forward_1_hz: f(Whirl::Forward, 0),
-                backward_1_hz: f(Whirl::Backward, 0),
-                forward_2_hz: f(Whirl::Forward, 1),
-                backward_2_hz: f(Whirl::Backward, 1),
-                stable: speeds[i] <= 0.0 || rotor.stability(speeds[i]).stable,
-            }
-        })
-        .collect();
+    let table = CampbellTable::new(&rotor, &speeds)
+        .map_err(|e| e.renamed(&[("speeds_hz", "--speeds-hz")]))?;
+    let rows = &table.rows;
     let res = rotor.resonance_2x_hz();
     writeln!(
         out,
         "2X resonance shaft speed: {res:.3} Hz (2n meets the first forward branch)"
     )?;
-    if let Some(first_unstable) = rows.iter().find(|r| !r.stable) {
+    if let Some(first_unstable) = table.first_unstable_hz() {
         writeln!(
             out,
-            "unstable with damping from about {:.1} Hz (rotating damping above the forward critical speed)",
-            first_unstable.speed_hz
+            "unstable with damping from about {first_unstable:.1} Hz (rotating damping above the forward critical speed)"
         )?;
     }
     match &a.output {
         Some(path) => {
-            write_csv(path, &rows)?;
+            write_csv(path, rows)?;
             writeln!(out, "wrote {}", path.display())?;
         }
         None if a.plot.is_none() => {
@@ -556,7 +577,7 @@ fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
                 out,
                 "speed_hz  forward_1_hz  backward_1_hz  forward_2_hz  backward_2_hz  stable"
             )?;
-            for r in &rows {
+            for r in rows {
                 writeln!(
                     out,
                     "{:8.2}  {:12.3}  {:13.3}  {:12.3}  {:13.3}  {}",
@@ -572,7 +593,7 @@ fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
         None => {}
     }
     if let Some(path) = &a.plot {
-        figures::campbell(path, &rotor, &c)?;
+        figures::campbell(path, &rotor, &table.campbell)?;
         writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())
@@ -582,8 +603,7 @@ fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
     let peak_plot = a.plot.as_deref().map(|p| figures::sibling(p, "-peak"));
     check_outputs(&outputs(&[&a.output, &a.plot, &peak_plot]), a.force)?;
     let rig = rig_from_arg(&a.rig.rig)?;
-    let model = CrackModel::parse(&a.crack)?;
-    let conv = C45Convention::parse(&a.rig.c45)?;
+    let (model, conv) = (a.crack, a.rig.c45);
     let depths = parse_range("--depth-pct", &a.depth_pct)?;
     let locs = parse_range("--location-pct", &a.location_pct)?;
     let t0 = std::time::Instant::now();
@@ -628,8 +648,7 @@ fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
 fn locus(a: LocusArgs, out: &mut Printer) -> anyhow::Result<()> {
     check_outputs(&outputs(&[&a.output, &a.plot]), a.force)?;
     let rig = rig_from_arg(&a.rig.rig)?;
-    let model = CrackModel::parse(&a.crack)?;
-    let conv = C45Convention::parse(&a.rig.c45)?;
+    let (model, conv) = (a.crack, a.rig.c45);
     let depths = parse_range("--depth-pct", &a.depth_pct)?;
     let l = maps::locus(&rig, model, conv, a.resonance_hz, &depths)?;
     writeln!(

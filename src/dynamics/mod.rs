@@ -8,6 +8,7 @@
 //! [`integrate`] (time integration), [`stepper`] (the exact stepper of
 //! linear runs) and [`substep`] (runs with the [`loads`] of other faults).
 
+pub mod campbell_table;
 pub mod harmonic;
 pub mod integrate;
 pub mod loads;

@@ -58,9 +58,10 @@ impl JsonDecoder {
         message: &crate::record::RecordMessage,
         out: &mut Vec<u8>,
     ) -> Result<()> {
-        let bad = |e: String| Error::Parse {
-            context: format!("{} message {}", channel.topic, message.sequence),
-            message: format!(
+        // A message its own schema does not decode is damage (exit 3).
+        let bad = |e: String| Error::Damaged {
+            path: format!("{} message {}", channel.topic, message.sequence),
+            problem: format!(
                 "not a valid {} (log time {} ns, {} bytes): {e}",
                 channel.schema_name,
                 message.log_time_ns,
@@ -102,9 +103,9 @@ fn serialize_options() -> SerializeOptions {
 }
 
 fn codec(c: &Channel) -> Result<Codec> {
-    let refuse = |why: String| Error::Parse {
-        context: format!("topic {}", c.topic),
-        message: format!(
+    let refuse = |why: String| Error::Unsuitable {
+        path: format!("topic {}", c.topic),
+        problem: format!(
             "{why}: --format ndjson decodes protobuf and JSON channels only (leave the topic out with --exclude-topics {:?})",
             c.topic
         ),

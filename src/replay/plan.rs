@@ -9,8 +9,9 @@
 
 use std::collections::HashMap;
 
-use super::{Channel, Checked, Format, ReplayOptions, Selection};
-use crate::error::{Error, Result, check_range};
+use super::options::check_start_offset;
+use super::{Channel, Format, ReplayOptions, Selection};
+use crate::error::{Error, Result};
 use crate::record::{ChunkSpan, Recording, SCHEMA_PROBES};
 
 /// The channels to play and what the plan found.
@@ -47,14 +48,15 @@ impl Plan {
     }
 }
 
-pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result<Plan> {
+pub(super) fn plan(rec: &Recording, opts: &ReplayOptions) -> Result<Plan> {
+    let csv = opts.to.format() == Some(Format::Csv);
     let infos = rec.channels();
     let topics: Vec<&str> = infos.iter().map(|i| i.topic.as_str()).collect();
     let listing = || topics.join(", ");
-    if let Some(p) = c.filter.unmatched_include(&topics) {
-        return Err(Error::Parse {
-            context: format!("{} = {:?}", p.option, p.text),
-            message: format!(
+    if let Some(p) = opts.topics.unmatched_include(&topics) {
+        return Err(Error::Unsuitable {
+            path: p.quoted(),
+            problem: format!(
                 "matches no topic of {} (its topics: {})",
                 rec.path().display(),
                 listing()
@@ -67,7 +69,7 @@ pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result
     // Messages of the played channels in the whole file (the statistics').
     let mut counted = 0u64;
     for info in &infos {
-        match c.filter.select(&info.topic) {
+        match opts.topics.select(&info.topic) {
             Selection::Played => {}
             Selection::Withheld => {
                 withheld.push(info.topic.clone());
@@ -75,7 +77,7 @@ pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result
             }
             Selection::NotListed | Selection::Excluded => continue,
         }
-        if c.format == Format::Csv && info.schema_name != SCHEMA_PROBES {
+        if csv && info.schema_name != SCHEMA_PROBES {
             continue;
         }
         counted += info.message_count;
@@ -90,9 +92,10 @@ pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result
         });
     }
     if channels.is_empty() {
-        let why = if c.format == Format::Csv {
+        let why = if csv {
             format!("--format csv writes {SCHEMA_PROBES} channels and none is selected")
-        } else if !withheld.is_empty() && (!opts.topics.is_empty() || infos.len() == withheld.len())
+        } else if !withheld.is_empty()
+            && (!opts.topics.include.is_empty() || infos.len() == withheld.len())
         {
             format!(
                 "only ground truth ({}) is selected; --include-truth sends it",
@@ -101,14 +104,14 @@ pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result
         } else {
             "the topic options select none of them".into()
         };
-        return Err(Error::Parse {
-            context: rec.path().display().to_string(),
-            message: format!("nothing to replay: {why} (its topics: {})", listing()),
+        return Err(Error::Unsuitable {
+            path: rec.path().display().to_string(),
+            problem: format!("nothing to replay: {why} (its topics: {})", listing()),
         });
     }
-    if c.format == Format::Csv && channels.len() > 1 {
-        return Err(Error::Parse {
-            context: "--format csv".into(),
+    if csv && channels.len() > 1 {
+        return Err(Error::Conflict {
+            settings: "--format csv".into(),
             message: format!(
                 "writes one probe topic and {} are selected ({}): choose one with --topics",
                 channels.len(),
@@ -122,13 +125,7 @@ pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result
     }
 
     let length_s = rec.duration_s();
-    let offset = check_range(
-        "--start-offset",
-        opts.start_offset_s,
-        0.0,
-        length_s,
-        "s (the length of the recording)",
-    )?;
+    let offset = check_start_offset(opts.start_offset_s, Some(length_s))?;
     let window_start = rec
         .start_ns()
         .saturating_add(crate::record::proto::ns_from_s(offset));
@@ -163,9 +160,9 @@ pub(super) fn plan(rec: &Recording, c: &Checked, opts: &ReplayOptions) -> Result
         _ => first_pass(rec, &mut p)?,
     }
     if p.messages == 0 {
-        return Err(Error::Parse {
-            context: rec.path().display().to_string(),
-            message: format!(
+        return Err(Error::Unsuitable {
+            path: rec.path().display().to_string(),
+            problem: format!(
                 "nothing to replay: no message of {} has a log time from {:.3} s to {}",
                 p.channels
                     .iter()

@@ -1,7 +1,7 @@
 //! What a replay sent and how well it kept time: messages and bytes per
 //! topic, the lateness of each message against its deadline (worst and
 //! percentiles, from a fixed-size histogram so that a looping replay that
-//! runs for days does not grow), and the report printed at the end and on
+//! runs for days does not grow), and the tally printed at the end and on
 //! Ctrl-C.
 
 use std::fmt::Write as _;
@@ -127,9 +127,9 @@ pub enum Ending {
     OutputClosed,
 }
 
-/// What a replay sent, for the report at its end.
+/// What a replay sent and how well it kept time: the tally printed at its end.
 #[derive(Debug, Clone, Serialize)]
-pub struct Report {
+pub struct Tally {
     pub file: String,
     /// Where the messages went, e.g. `stdout (ndjson)` or `ws://127.0.0.1:8765`.
     pub target: String,
@@ -153,7 +153,7 @@ pub struct Report {
     pub ending: Ending,
 }
 
-impl Report {
+impl Tally {
     /// Messages over all topics.
     pub fn messages(&self) -> u64 {
         self.topics.iter().map(|t| t.messages).sum()
@@ -164,7 +164,7 @@ impl Report {
         self.topics.iter().map(|t| t.bytes).sum()
     }
 
-    /// The report as printed: one line of totals, a table per topic, the
+    /// The tally as printed: one line of totals, a table per topic, the
     /// lateness, the sink's account and what was withheld.
     pub fn text(&self) -> String {
         let mut s = String::new();
@@ -309,8 +309,8 @@ mod tests {
     }
 
     #[test]
-    fn report_text_names_topics_and_lateness() {
-        let r = Report {
+    fn tally_text_names_topics_and_lateness() {
+        let r = Tally {
             file: "a.mcap".into(),
             target: "stdout (ndjson)".into(),
             rate: Some(10.0),

@@ -139,19 +139,24 @@ impl<W: Write> Sink for CsvSink<W> {
         m: &RecordMessage,
         out: &mut Vec<u8>,
     ) -> Result<()> {
-        let bad = |message: String| Error::Parse {
-            context: format!("{} message {}", channel.topic, m.sequence),
-            message,
+        let at = || format!("{} message {}", channel.topic, m.sequence);
+        // A probe block that breaks its own invariants is damage (exit 3).
+        let damaged = |problem: String| Error::Damaged {
+            path: at(),
+            problem,
         };
         let Decoded::Probes(b) = m.decode()? else {
-            return Err(bad(format!(
-                "--format csv writes probe blocks, not {}",
-                channel.schema_name
-            )));
+            return Err(Error::Unsuitable {
+                path: at(),
+                problem: format!(
+                    "--format csv writes probe blocks, not {}",
+                    channel.schema_name
+                ),
+            });
         };
         let n = b.probe_a.len();
         if b.probe_b.len() != n || b.probe_c.len() != n {
-            return Err(bad(format!(
+            return Err(damaged(format!(
                 "the three probes have {}, {} and {} samples: a block holds the same number of each",
                 n,
                 b.probe_b.len(),
@@ -159,7 +164,7 @@ impl<W: Write> Sink for CsvSink<W> {
             )));
         }
         if !(b.sample_rate_hz.is_finite() && b.sample_rate_hz > 0.0) {
-            return Err(bad(format!(
+            return Err(damaged(format!(
                 "sample_rate_hz = {} is not a rate",
                 b.sample_rate_hz
             )));
@@ -170,7 +175,7 @@ impl<W: Write> Sink for CsvSink<W> {
             .checked_add(n.saturating_sub(1) as u64)
             .is_none()
         {
-            return Err(bad(format!(
+            return Err(damaged(format!(
                 "first_sample = {} with {n} samples runs past the largest sample index, 2^64 - 1",
                 b.first_sample
             )));

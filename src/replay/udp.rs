@@ -66,7 +66,7 @@ fn check_size(limit: usize, c: &Channel, len: usize) -> Result<()> {
     let size = HEADER_LEN + c.topic.len() + c.schema_name.len() + len;
     if size > limit {
         return Err(Error::range(
-            "--to udp datagram size",
+            "to udp datagram size",
             format!("{size} bytes ({} message of {len} bytes)", c.topic),
             format!(
                 "must be at most {limit} bytes, what one UDP datagram holds: record with a smaller daq.block_size, leave the topic out, or use --to ws"
@@ -87,7 +87,7 @@ pub struct UdpSink {
     bytes: u64,
     /// The socket buffer was full (the kernel said "would block").
     would_block: u64,
-    /// Any other send error, with the first one for the report.
+    /// Any other send error, with the first one for the tally.
     failed: u64,
     first_error: Option<String>,
 }
@@ -112,7 +112,7 @@ impl UdpSink {
             if c.topic.len() > usize::from(u16::MAX) || c.schema_name.len() > usize::from(u16::MAX)
             {
                 return Err(Error::range(
-                    "--to udp topic and schema name",
+                    "to udp topic and schema name",
                     format!("{} bytes", c.topic.len().max(c.schema_name.len())),
                     "each must fit in 65535 bytes",
                 ));
@@ -314,7 +314,7 @@ mod tests {
             .to_string();
         assert!(
             err.starts_with(&format!(
-                "--to udp datagram size = {} bytes (/rig/probes message of {} bytes)",
+                "to udp datagram size = {} bytes (/rig/probes message of {} bytes)",
                 MAX_DATAGRAM_V4 + 1,
                 fits + 1
             )),

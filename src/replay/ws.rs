@@ -13,7 +13,7 @@
 //! stays synchronous: it hands each frame to every subscribed client's
 //! queue with `try_send` and never waits. Each queue holds at most
 //! [`QUEUE_MESSAGES`] frames; when a client does not keep up, new frames
-//! for it are dropped and counted, and the report lists them per client.
+//! for it are dropped and counted, and the tally lists them per client.
 
 use std::collections::HashSet;
 use std::net::SocketAddr;
