@@ -19,7 +19,8 @@
 //! - [`diagnose`]: crack depth and location from the 2X curve (the paper's method and a fit), and scoring
 //! - [`replay`]: recordings played back in real time to stdout, UDP or a Foxglove WebSocket server
 //! - [`plot`]: charts of all of the above
-//! - [`cli`]: range syntax and output helpers shared by the binaries
+//! - [`output`]: output files that appear whole or not at all
+//! - [`cli`]: what only the binaries share: range syntax, stdout, exit statuses
 
 pub mod analysis;
 pub mod calibrate;
@@ -35,6 +36,7 @@ pub mod figures;
 pub mod maps;
 pub mod model_summary;
 pub mod names;
+pub mod output;
 /// The charts, from the `crackrig-plot` workspace crate (crates/plot).
 pub use crackrig_plot as plot;
 pub mod quadrature;
