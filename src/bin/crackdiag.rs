@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rayon::prelude::*;
 
@@ -59,39 +60,27 @@ struct CalibrateArgs {
     force: bool,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum MethodArg {
-    /// Fit the whole 2X Bode curve, amplitude and phase (default)
-    Fit,
-    /// The paper's Section 5: resonance speed picks a contour, magnitude the point
-    Paper,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum AssumeArg {
-    /// Gaping fatigue crack (Eqs. 15-22)
-    Gfc,
-    /// Machined notch (Eqs. 11-14)
-    Notch,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum C45Arg {
-    Full,
-    Table,
+/// `--assume`'s values: the crack models the analyzer can fit (a model of
+/// no crack has no depth or location to estimate).
+fn assumed_model() -> impl TypedValueParser<Value = CrackModel> {
+    PossibleValuesParser::new([
+        PossibleValue::new("gfc").help("Gaping fatigue crack (Eqs. 15-22)"),
+        PossibleValue::new("notch").help("Machined notch (Eqs. 11-14)"),
+    ])
+    .map(|s| CrackModel::from_str(&s, false).expect("each possible value names a crack model"))
 }
 
 #[derive(Args, Clone)]
 struct DiagnoseOpts {
     /// Diagnostic procedure
     #[arg(long, value_enum, default_value = "fit")]
-    method: MethodArg,
+    method: Method,
     /// Crack model the analyzer assumes (it may differ from the one that made the data)
-    #[arg(long, value_enum, default_value = "gfc")]
-    assume: AssumeArg,
+    #[arg(long, value_parser = assumed_model(), default_value = "gfc")]
+    assume: CrackModel,
     /// c45 convention of the assumed GFC's local compliance
     #[arg(long, value_enum, default_value = "full")]
-    c45: C45Arg,
+    c45: C45Convention,
     /// Chance that an uncracked run is reported cracked, in (0, 0.5]
     #[arg(long, default_value_t = 1e-3, value_name = "P")]
     false_alarm_rate: f64,
@@ -195,18 +184,9 @@ fn options(o: &DiagnoseOpts) -> anyhow::Result<Options> {
         );
     }
     Ok(Options {
-        method: match o.method {
-            MethodArg::Fit => Method::Fit,
-            MethodArg::Paper => Method::Paper,
-        },
-        assume: match o.assume {
-            AssumeArg::Gfc => CrackModel::Gfc,
-            AssumeArg::Notch => CrackModel::Notch,
-        },
-        convention: match o.c45 {
-            C45Arg::Full => C45Convention::Full,
-            C45Arg::Table => C45Convention::Table,
-        },
+        method: o.method,
+        assume: o.assume,
+        convention: o.c45,
         false_alarm_rate: o.false_alarm_rate,
         allow_incomplete: o.allow_incomplete,
         keep_tilts: false,
@@ -270,6 +250,12 @@ fn incomplete_hint(e: Error) -> Error {
         },
         other => other,
     }
+}
+
+/// The name a flag gives `v` on the command line.
+fn value_name(v: impl ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or_else(String::new, |p| p.get_name().to_string())
 }
 
 fn name_of(p: &Path) -> String {
@@ -370,10 +356,7 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
         Some(p) => format!("Scores of {}", name_of(p)),
         None => format!(
             "crackdiag score: method {}, assuming {}",
-            match opts.method {
-                Method::Fit => "fit",
-                Method::Paper => "paper",
-            },
+            value_name(opts.method),
             opts.assume.name()
         ),
     };
@@ -443,7 +426,7 @@ fn score_one(
         let e = ext.by_case.get(&score::case_id(name));
         return score::score_external(name, noise, shaft_mm, &truth, e, tol);
     }
-    match diagnose::diagnose(f, opts) {
+    match diagnose::diagnose_recording(&rec, opts, None) {
         Ok((d, _)) => score::score_diagnosis(&d, name, shaft_mm, tol),
         Err(e) => score::failed(name, noise, Some(&truth), e.to_string()),
     }

@@ -38,26 +38,14 @@ pub use paper::{Candidate, PaperResult};
 pub use truth::Truth;
 pub use warnings::{Warning, WarningKind};
 
-/// Which diagnostic procedure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Which diagnostic procedure (also `crackdiag --method`'s values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    Paper,
+    /// Fit the whole 2X Bode curve, amplitude and phase (default)
     Fit,
-}
-
-impl Method {
-    pub fn parse(s: &str) -> Result<Method> {
-        match s {
-            "paper" => Ok(Method::Paper),
-            "fit" => Ok(Method::Fit),
-            _ => Err(Error::UnknownName {
-                field: "--method".into(),
-                value: s.into(),
-                allowed: "paper, fit".into(),
-            }),
-        }
-    }
+    /// The paper's Section 5: resonance speed picks a contour, magnitude the point
+    Paper,
 }
 
 /// How to diagnose.
@@ -225,16 +213,26 @@ pub fn diagnose_with(
     } else {
         Recording::open(path)?
     };
+    diagnose_recording(&rec, opts, rig)
+}
+
+/// [`diagnose_with`] on a recording already open (for a caller that reads
+/// it for something else too, such as scoring).
+pub fn diagnose_recording(
+    rec: &Recording,
+    opts: &Options,
+    rig: Option<(&CalibratedRig, &str)>,
+) -> Result<(Diagnosis, Analysis)> {
     let read = ReadOptions {
         allow_incomplete: opts.allow_incomplete,
         keep_tilts: opts.keep_tilts,
     };
-    let mut signals = analysis::Signals::from_recording(&rec, read)?;
-    let file = path.display().to_string();
+    let mut signals = analysis::Signals::from_recording(rec, read)?;
+    let file = rec.path().display().to_string();
     if signals.pulses.len() < 2 {
-        return Err(Error::Parse {
-            context: file,
-            message: "the shaft does not turn in this recording (no keyphasor pulses): a record at rest, \
+        return Err(Error::Unsuitable {
+            path: file,
+            problem: "the shaft does not turn in this recording (no keyphasor pulses): a record at rest, \
                       such as a tap test, calibrates the rig (crackdiag calibrate); a diagnosis needs a run"
                 .into(),
         });
@@ -245,7 +243,7 @@ pub fn diagnose_with(
     let a = analysis::analyse_signals(signals, opts.false_alarm_rate)?;
     let mut d = diagnose_analysis_with(&a, opts, &file, rig)?;
     // Truth only now, after the estimate.
-    d.truth = truth::read(&rec)?;
+    d.truth = truth::read(rec)?;
     d.error = match (&d.truth, &d.estimate) {
         (Some(t), Some(e)) if t.model != "none" => Some(EstimateError {
             depth_pp: e.depth_pct - t.depth_pct,
