@@ -7,7 +7,7 @@ use std::path::Path;
 use crackrig::crack::{C45Convention, CrackModel};
 use crackrig::maps::{self, Locus};
 use crackrig::rig::Rig;
-use crackrig::{Rotor, figures};
+use crackrig::{Rotor, charts};
 
 fn main() -> anyhow::Result<()> {
     let out = Path::new("docs/figures");
@@ -33,7 +33,7 @@ fn main() -> anyhow::Result<()> {
                 ))
             })
             .collect::<anyhow::Result<_>>()?;
-        figures::depth_curves(&out.join(format!("fig6-{p}.png")), &rig, 6.35, &curves)?;
+        charts::model::depth_curves(&out.join(format!("fig6-{p}.png")), &rig, 6.35, &curves)?;
         for d in [10usize, 20, 30, 40, 50, 60] {
             let (n, g) = (&curves[0].1[d], &curves[1].1[d]);
             println!(
@@ -52,8 +52,8 @@ fn main() -> anyhow::Result<()> {
         ] {
             let m = maps::map(&rig, model, conv, &depths, &locs)?;
             let tag = format!("{}-{}-{p}", model.name(), conv.name());
-            figures::map_resonance(&out.join(format!("fig7-{tag}.png")), &rig, &m)?;
-            figures::map_peak(&out.join(format!("fig9-{tag}.png")), &rig, &m)?;
+            charts::model::map_resonance(&out.join(format!("fig7-{tag}.png")), &rig, &m)?;
+            charts::model::map_peak(&out.join(format!("fig9-{tag}.png")), &rig, &m)?;
             let lo = m
                 .points
                 .iter()
@@ -105,7 +105,7 @@ fn main() -> anyhow::Result<()> {
                 );
             }
             let refs: Vec<&Locus> = loci.iter().collect();
-            figures::locus(
+            charts::model::locus(
                 &out.join(format!("fig11-gfc-{}-{p}.png", conv.name())),
                 &rig,
                 &refs,

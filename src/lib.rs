@@ -23,6 +23,7 @@
 
 pub mod analysis;
 pub mod calibrate;
+pub mod charts;
 pub mod cli;
 pub mod crack;
 pub mod daq;
@@ -31,7 +32,6 @@ pub mod diagnose;
 pub mod dynamics;
 pub mod error;
 pub mod faults;
-pub mod figures;
 pub mod maps;
 pub mod plot;
 pub mod quadrature;

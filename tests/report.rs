@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use common::{CRACKDIAG, CRACKRIG, FAILURE};
 use crackrig::analysis::{self, ReadOptions, spectrum};
-use crackrig::diagnose::report;
+use crackrig::charts::vibration;
 use crackrig::scenario::Scenario;
 use crackrig::simulate::{self, simulate};
 
@@ -79,10 +79,11 @@ fn check_files(dir: &Path, ext: &str, listed: &str) {
     }
     assert_eq!(listed.lines().count(), PLOTS.len(), "{listed}");
     // The overwrite check before work covers every file written.
-    let planned: Vec<String> = report::plot_paths(dir, ext)
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect();
+    let planned: Vec<String> =
+        vibration::paths(dir, clap::ValueEnum::from_str(ext, false).unwrap())
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect();
     assert_eq!(listed.lines().collect::<Vec<_>>(), planned);
 }
 
@@ -140,7 +141,7 @@ fn full_spectrum_and_cascade_agree_with_the_order_tracking() {
     let a = analysis::analyse(&file, opts, 1e-3).unwrap();
     assert_eq!(a.profile.kind, analysis::ProfileKind::Constant);
     let speed = a.signals.revolutions[0].speed_hz;
-    let (w, s, lines) = report::spectrum_at(&a, speed).unwrap();
+    let (w, s, lines) = vibration::spectrum_at(&a, speed).unwrap();
     // The window's own revolutions, as the tracker saw them.
     let tracked = w.x2.forward().norm();
     assert!(tracked > 1e-3, "the fixture's 2X is {tracked} rad");
@@ -175,7 +176,7 @@ fn full_spectrum_and_cascade_agree_with_the_order_tracking() {
 
     // The cascade: every row's order-2 column holds the same line (integer
     // orders fall on bins), the -2 column next to nothing.
-    let c = spectrum::order_cascade(&a, report::MAX_ORDER, report::CASCADE_STEP).unwrap();
+    let c = spectrum::order_cascade(&a, vibration::MAX_ORDER, vibration::CASCADE_STEP).unwrap();
     assert!(!c.rows.is_empty());
     let col = |o: f64| c.orders.iter().position(|x| (x - o).abs() < 1e-9).unwrap();
     let (plus, minus) = (col(2.0), col(-2.0));

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use crackrig::Error;
 use crackrig::calibrate::rig_file::CalibratedRig;
+use crackrig::charts::{self, Format};
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::stdout::Printer;
 use crackrig::cli::{check_outputs, create_output_dir};
@@ -108,8 +109,8 @@ struct DiagnoseArgs {
     #[arg(long, value_name = "DIR", alias = "plot")]
     plot_dir: Option<PathBuf>,
     /// Plot format
-    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
-    format: String,
+    #[arg(long, value_enum, default_value = "png")]
+    format: Format,
     /// Replace output files that exist (without it, a command that would replace one writes nothing)
     #[arg(long)]
     force: bool,
@@ -154,8 +155,8 @@ struct ReportArgs {
     #[arg(long, value_name = "HZ")]
     orbit_speed_hz: Option<f64>,
     /// Plot format
-    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
-    format: String,
+    #[arg(long, value_enum, default_value = "png")]
+    format: Format,
     /// Analyse the intact prefix of a recording that was cut short
     #[arg(long)]
     allow_incomplete: bool,
@@ -197,7 +198,7 @@ fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
     let mut opts = options(&a.opts)?;
     opts.keep_tilts = a.plot_dir.is_some();
     if let Some(dir) = &a.plot_dir {
-        let planned = crackrig::diagnose::plots::diagnosis_plot_paths(dir, &a.format);
+        let planned = charts::diagnosis::paths(dir, a.format);
         check_outputs(&planned, a.force)?;
     }
     let rig = a
@@ -210,8 +211,7 @@ fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
             .map_err(incomplete_hint)?;
     if let Some(dir) = &a.plot_dir {
         create_output_dir("--plot-dir", dir)?;
-        let written =
-            crackrig::diagnose::plots::diagnosis_plots(&d, &analysis, &opts, dir, &a.format)?;
+        let written = charts::diagnosis::write(&d, &analysis, &opts, dir, a.format)?;
         for p in written {
             eprintln!("wrote {}", p.display());
         }
@@ -287,7 +287,7 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
     }
     if let Some(dir) = &a.output {
         let mut planned: Vec<PathBuf> = SCORE_FILES.iter().map(|f| dir.join(f)).collect();
-        planned.extend(crackrig::diagnose::plots::score_plot_paths(dir));
+        planned.extend(charts::accuracy::paths(dir));
         check_outputs(&planned, a.force)?;
     }
     let files = score::collect_files(&a.inputs)?;
@@ -351,7 +351,7 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
             .collect()
     });
     bar.finish_and_clear();
-    let report = score::report(scored, tol);
+    let scores = score::tabulate(scored, tol);
     let title = match &a.estimates {
         Some(p) => format!("Scores of {}", name_of(p)),
         None => format!(
@@ -360,24 +360,24 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
             opts.assume.name()
         ),
     };
-    let md = report.markdown(&title);
+    let md = scores.markdown(&title);
     match &a.output {
         Some(dir) => {
             create_output_dir("--output", dir)?;
             let [results, summary, by_crack, confusion, report_md] =
                 SCORE_FILES.map(|f| dir.join(f));
-            crackrig::cli::write_csv(&results, &report.files)?;
-            crackrig::cli::write_csv(&summary, &report.by_noise)?;
-            crackrig::cli::write_csv(&by_crack, &report.by_crack)?;
+            crackrig::cli::write_csv(&results, &scores.files)?;
+            crackrig::cli::write_csv(&summary, &scores.by_noise)?;
+            crackrig::cli::write_csv(&by_crack, &scores.by_crack)?;
             crackrig::cli::write_text(
                 &confusion,
-                &(serde_json::to_string_pretty(&report.confusion)? + "\n"),
+                &(serde_json::to_string_pretty(&scores.confusion)? + "\n"),
             )?;
             crackrig::cli::write_text(&report_md, &md)?;
-            let plots = crackrig::diagnose::plots::score_plots(&report, dir)?;
+            let plots = charts::accuracy::write(&scores, dir)?;
             eprintln!(
                 "scored {} files into {} (results.csv, summary.csv, by-crack.csv, confusion.json, report.md, {})",
-                report.files.len(),
+                scores.files.len(),
                 dir.display(),
                 plots
                     .iter()
@@ -433,10 +433,7 @@ fn score_one(
 }
 
 fn run_report(a: ReportArgs, out: &mut Printer) -> anyhow::Result<Status> {
-    check_outputs(
-        &crackrig::diagnose::report::plot_paths(&a.plot_dir, &a.format),
-        a.force,
-    )?;
+    check_outputs(&charts::vibration::paths(&a.plot_dir, a.format), a.force)?;
     let opts = Options {
         allow_incomplete: a.allow_incomplete,
         keep_tilts: true,
@@ -444,13 +441,8 @@ fn run_report(a: ReportArgs, out: &mut Printer) -> anyhow::Result<Status> {
     };
     let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
     create_output_dir("--plot-dir", &a.plot_dir)?;
-    let written = crackrig::diagnose::report::report_plots(
-        &d,
-        &analysis,
-        &a.plot_dir,
-        &a.format,
-        a.orbit_speed_hz,
-    )?;
+    let written = charts::vibration::write(&d, &analysis, &a.plot_dir, a.format, a.orbit_speed_hz)
+        .map_err(|e| e.renamed(&[("orbit_speed_hz", "--orbit-speed-hz")]))?;
     for p in written {
         writeln!(out, "{}", p.display())?;
     }

@@ -16,7 +16,7 @@ use crackrig::report::ModelReport;
 use crackrig::rig::rig_from_arg;
 use crackrig::scenario::{Scenario, Sweep, parse_override};
 use crackrig::simulate::Options;
-use crackrig::{dataset, figures, maps};
+use crackrig::{charts, dataset, maps};
 
 #[derive(Parser)]
 #[command(
@@ -571,14 +571,14 @@ fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
         None => {}
     }
     if let Some(path) = &a.plot {
-        figures::campbell(path, &rotor, &c)?;
+        charts::model::campbell(path, &rotor, &c)?;
         writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())
 }
 
 fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
-    let peak_plot = a.plot.as_deref().map(|p| figures::sibling(p, "-peak"));
+    let peak_plot = a.plot.as_deref().map(|p| charts::sibling(p, "-peak"));
     check_outputs(&outputs(&[&a.output, &a.plot, &peak_plot]), a.force)?;
     let rig = rig_from_arg(&a.rig.rig)?;
     let model = CrackModel::parse(&a.crack)?;
@@ -617,8 +617,8 @@ fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
         writeln!(out, "wrote {}", path.display())?;
     }
     if let (Some(path), Some(peak_path)) = (&a.plot, &peak_plot) {
-        figures::map_resonance(path, &rig, &m)?;
-        figures::map_peak(peak_path, &rig, &m)?;
+        charts::model::map_resonance(path, &rig, &m)?;
+        charts::model::map_peak(peak_path, &rig, &m)?;
         writeln!(out, "wrote {} and {}", path.display(), peak_path.display())?;
     }
     Ok(())
@@ -685,7 +685,7 @@ fn locus(a: LocusArgs, out: &mut Printer) -> anyhow::Result<()> {
         None => {}
     }
     if let Some(path) = &a.plot {
-        figures::locus(path, &rig, &[&l])?;
+        charts::model::locus(path, &rig, &[&l])?;
         writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())

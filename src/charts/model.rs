@@ -1,42 +1,19 @@
-//! Turns model results into charts: the Campbell diagram, the map contours
-//! of the paper's Figs. 7 and 9, the loci of Figs. 10 and 11 and the depth
-//! curves of Fig. 6. Each function writes one file atomically; the plot
-//! module owns the drawing, this module owns what goes on the chart.
+//! Charts of the model (`crackrig campbell`, `map`, `locus` and the paper's
+//! figures): the Campbell diagram, the map contours of the paper's Figs. 7
+//! and 9, the loci of Figs. 10 and 11 and the depth curves of Fig. 6. Each
+//! function writes one file.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use crate::cli::write_atomically;
 use crate::dynamics::{Campbell, Rotor, Whirl};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::maps::{Locus, Map, MapPoint};
 use crate::plot::{
     self, Branch, CampbellChart, ContourChart, LabelFormat, LineChart, Series, SeriesStyle,
 };
 use crate::rig::Rig;
 
-/// The tilt the paper says must be resolved to tell depth from location
-/// (Section 5.1) [rad].
-pub const PAPER_RESOLUTION_RAD: f64 = 0.5e-4;
-
-fn draw(
-    path: &Path,
-    f: impl FnOnce(&Path) -> std::result::Result<(), plot::PlotError>,
-) -> Result<()> {
-    write_atomically(path, |tmp| f(tmp).map_err(|e| Error::Model(e.to_string())))
-}
-
-/// `dir/name.ext` -> `dir/name{suffix}.ext`.
-pub fn sibling(path: &Path, suffix: &str) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = match path.extension() {
-        Some(e) => format!("{stem}{suffix}.{}", e.to_string_lossy()),
-        None => format!("{stem}{suffix}"),
-    };
-    path.with_file_name(name)
-}
+use super::{PAPER_RESOLUTION_RAD, draw};
 
 fn crack_title(rotor: &Rotor) -> String {
     let c = &rotor.crack;
@@ -88,7 +65,9 @@ pub fn campbell(path: &Path, rotor: &Rotor, c: &Campbell) -> Result<()> {
     draw(path, |p| plot::campbell_chart(p, &chart))
 }
 
-fn map_chart(
+/// A contour chart over the depth x location map `m` (the diagnosis map
+/// adds its markers to it).
+pub(super) fn map_chart(
     rig: &Rig,
     m: &Map,
     title: String,

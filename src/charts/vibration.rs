@@ -37,8 +37,8 @@ use nalgebra::Complex;
 
 use crate::analysis::spectrum::{self, FullSpectrum, SpectrumWindow};
 use crate::analysis::{Analysis, ProfileKind, TiltSeries, bode};
-use crate::cli::write_atomically;
 use crate::daq::RevolutionSummary;
+use crate::diagnose::Diagnosis;
 use crate::dynamics::harmonic::Harmonic;
 use crate::error::{Error, Result};
 use crate::plot::{
@@ -46,7 +46,7 @@ use crate::plot::{
     SpectrumMark,
 };
 
-use super::Diagnosis;
+use super::{Format, chart_path, draw, recording_name};
 
 /// Revolutions shown in the orbit.
 pub const ORBIT_REVOLUTIONS: usize = 4;
@@ -60,13 +60,6 @@ pub const NOISE_LINE_FACTOR: f64 = 5.0;
 /// Phase is drawn only where the forward amplitude exceeds this many
 /// standard deviations of its noise.
 pub const PHASE_MIN_SNR: f64 = 3.0;
-
-fn draw(
-    path: &Path,
-    f: impl FnOnce(&Path) -> std::result::Result<(), plot::PlotError>,
-) -> Result<()> {
-    write_atomically(path, |tmp| f(tmp).map_err(|e| Error::Model(e.to_string())))
-}
 
 /// Phase lag of the forward part behind the keyphasor [deg, 0..360).
 pub fn forward_lag_deg(h: &Harmonic) -> f64 {
@@ -165,63 +158,53 @@ fn signed(v: f64, decimals: usize) -> String {
     }
 }
 
-fn file_name(d: &Diagnosis) -> String {
-    Path::new(&d.file)
-        .file_name()
-        .map_or_else(|| d.file.clone(), |n| n.to_string_lossy().into_owned())
-}
+/// The stems of the files [`write`] writes.
+const STEMS: [&str; 5] = ["bode", "polar-2x", "orbit", "cascade", "full-spectrum"];
 
-/// The stems of the files [`report_plots`] writes.
-const PLOTS: [&str; 5] = ["bode", "polar-2x", "orbit", "cascade", "full-spectrum"];
-
-/// Every file [`report_plots`] may write into `out_dir` (the orbit, cascade
-/// and full spectrum only with the tilt series): what a command checks
-/// before it starts work ([`crate::cli::check_outputs`]).
-pub fn plot_paths(out_dir: &Path, format: &str) -> Vec<PathBuf> {
-    PLOTS
+/// Every file [`write`] may write into `dir` (the orbit, cascade and full
+/// spectrum only with the tilt series): what a command checks before it
+/// starts work ([`crate::cli::check_outputs`]).
+pub fn paths(dir: &Path, format: Format) -> Vec<PathBuf> {
+    STEMS
         .iter()
-        .map(|stem| out_dir.join(format!("{stem}.{format}")))
+        .map(|stem| chart_path(dir, stem, format))
         .collect()
 }
 
-/// Writes the vibration plots of `a` into `out_dir` as `format` (`png` or
-/// `svg`) and returns their paths. The orbit and spectra are taken at
-/// `orbit_speed_hz`, by default at the apparent 2X peak (or, with no 2X
-/// detected, the middle of the run).
-pub fn report_plots(
+/// Writes the vibration plots of `a` into `dir` and returns their paths.
+/// The orbit and spectra are taken at `orbit_speed_hz`, by default at the
+/// apparent 2X peak (or, with no 2X detected, the middle of the run).
+pub fn write(
     d: &Diagnosis,
     a: &Analysis,
-    out_dir: &Path,
-    format: &str,
+    dir: &Path,
+    format: Format,
     orbit_speed_hz: Option<f64>,
 ) -> Result<Vec<PathBuf>> {
-    if !matches!(format, "png" | "svg") {
-        return Err(Error::unknown("--format", format, &["png", "svg"]));
-    }
     if a.signals.revolutions.is_empty() {
-        return Err(Error::Model(format!(
-            "{}: no complete revolution between keyphasor pulses, nothing to plot",
-            d.file
-        )));
+        return Err(Error::Unsuitable {
+            path: d.file.clone(),
+            problem: "no complete revolution between keyphasor pulses, nothing to plot".into(),
+        });
     }
     if let Some(s) = orbit_speed_hz
         && !(s.is_finite() && s > 0.0)
     {
         return Err(Error::range(
-            "--orbit-speed-hz",
+            "orbit_speed_hz",
             s,
             "a positive shaft speed in Hz",
         ));
     }
-    let name = file_name(d);
+    let name = recording_name(&d.file);
     let (pts, source) = points(a);
     let peak = detected_peak(a);
     let speed = orbit_speed_hz
         .or(peak)
         .unwrap_or(0.5 * (a.profile.min_hz + a.profile.max_hz));
     let path = |stem: &str| {
-        debug_assert!(PLOTS.contains(&stem), "{stem} is not listed in PLOTS");
-        out_dir.join(format!("{stem}.{format}"))
+        debug_assert!(STEMS.contains(&stem), "{stem} is not listed in STEMS");
+        chart_path(dir, stem, format)
     };
 
     let mut jobs: Vec<(PathBuf, Chart)> = vec![

@@ -12,8 +12,6 @@ pub mod fault;
 pub mod fit;
 pub mod model;
 pub mod paper;
-pub mod plots;
-pub mod report;
 pub mod score;
 
 pub mod text;
@@ -112,7 +110,7 @@ pub struct EstimateError {
 
 /// The profile the estimate came from.
 #[derive(Debug, Clone, Serialize)]
-pub struct ProfileReport {
+pub struct ProfileSummary {
     pub kind: &'static str,
     pub min_hz: f64,
     pub max_hz: f64,
@@ -132,7 +130,7 @@ pub struct Diagnosis {
     pub method: Method,
     pub assume: &'static str,
     pub c45: &'static str,
-    pub profile: ProfileReport,
+    pub profile: ProfileSummary,
     pub signals: SignalSummary,
     /// A crack detected: 2X above the noise (`detection`) and classed as a
     /// crack (`fault`).
@@ -312,7 +310,7 @@ fn estimate(
             "the identifiers are corrected by the transient model's shift of the apparent peak"
         }
     };
-    let profile = ProfileReport {
+    let profile = ProfileSummary {
         kind: a.profile.kind.name(),
         min_hz: a.profile.min_hz,
         max_hz: a.profile.max_hz,
