@@ -39,9 +39,9 @@ impl Calibration {
         let records = rec.metadata()?;
         let Some((_, m)) = records.iter().find(|(name, _)| name == METADATA_NAME) else {
             let found: Vec<&str> = records.iter().map(|(n, _)| n.as_str()).collect();
-            return Err(Error::Parse {
-                context: rec.path().display().to_string(),
-                message: format!(
+            return Err(Error::Unsuitable {
+                path: rec.path().display().to_string(),
+                problem: format!(
                     "no `{METADATA_NAME}` metadata record (found: {}); the analyzer needs the rig and probe \
                      calibration it holds (see README, \"The file\")",
                     if found.is_empty() {
@@ -55,17 +55,19 @@ impl Calibration {
         Calibration::from_metadata(m, &rec.path().display().to_string())
     }
 
-    /// Parses the calibration from the metadata map; `context` names the file.
-    pub fn from_metadata(m: &BTreeMap<String, String>, context: &str) -> Result<Calibration> {
+    /// Parses the calibration from the metadata map; `path` names the file.
+    pub fn from_metadata(m: &BTreeMap<String, String>, path: &str) -> Result<Calibration> {
         let get = |k: &str| -> Result<&str> {
-            m.get(k).map(String::as_str).ok_or_else(|| Error::Parse {
-                context: context.to_string(),
-                message: format!("metadata record `{METADATA_NAME}` has no key `{k}`"),
-            })
+            m.get(k)
+                .map(String::as_str)
+                .ok_or_else(|| Error::Unsuitable {
+                    path: path.to_string(),
+                    problem: format!("metadata record `{METADATA_NAME}` has no key `{k}`"),
+                })
         };
-        let bad = |k: &str, v: &str, what: &str| Error::Parse {
-            context: context.to_string(),
-            message: format!("metadata `{k}` = {v:?} is not {what}"),
+        let bad = |k: &str, v: &str, what: &str| Error::Unsuitable {
+            path: path.to_string(),
+            problem: format!("metadata `{k}` = {v:?} is not {what}"),
         };
         let num = |k: &str| -> Result<f64> {
             let v = get(k)?;
@@ -100,15 +102,17 @@ impl Calibration {
             table.insert(field.to_string(), value);
         }
         if table.is_empty() {
-            return Err(Error::Parse {
-                context: context.to_string(),
-                message: format!("metadata record `{METADATA_NAME}` has no `rig.*` keys"),
+            return Err(Error::Unsuitable {
+                path: path.to_string(),
+                problem: format!("metadata record `{METADATA_NAME}` has no `rig.*` keys"),
             });
         }
         let table: RigTable =
-            serde_json::from_value(serde_json::Value::Object(table)).map_err(|e| Error::Parse {
-                context: context.to_string(),
-                message: format!("metadata `rig.*`: {e}"),
+            serde_json::from_value(serde_json::Value::Object(table)).map_err(|e| {
+                Error::Unsuitable {
+                    path: path.to_string(),
+                    problem: format!("metadata `rig.*`: {e}"),
+                }
             })?;
         let rig = table.to_rig()?;
 

@@ -130,9 +130,9 @@ fn probe_or_pulse(rec: &Recording, m: &RecordMessage) -> Result<Option<Decoded>>
     }
     match m.decode()? {
         d @ (Decoded::Probes(_) | Decoded::Keyphasor(_)) => Ok(Some(d)),
-        _ => Err(Error::Parse {
-            context: rec.path().display().to_string(),
-            message: format!(
+        _ => Err(Error::Unsuitable {
+            path: rec.path().display().to_string(),
+            problem: format!(
                 "channel {} has schema {}, expected crackrig.v1.ProbeBlock or crackrig.v1.KeyphasorPulse",
                 m.topic, m.schema_name
             ),
@@ -164,9 +164,9 @@ fn check_channels(rec: &Recording, have_blocks: bool, have_pulses: bool) -> Resu
                 rec.problem().unwrap_or("cut short")
             )
         };
-        return Err(Error::Parse {
-            context: rec.path().display().to_string(),
-            message: format!(
+        return Err(Error::Unsuitable {
+            path: rec.path().display().to_string(),
+            problem: format!(
                 "no messages on {}{cut} (channels in the file: {}); the analyzer needs the probe voltages \
                  and the keyphasor",
                 missing.join(" and "),

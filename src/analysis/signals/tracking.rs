@@ -271,9 +271,9 @@ impl<'a> Stage<'a> {
     }
 
     fn out_of_order(&self, what: String) -> Error {
-        Error::Parse {
-            context: self.file.clone(),
-            message: format!(
+        Error::Unsuitable {
+            path: self.file.clone(),
+            problem: format!(
                 "{what}: the messages are more than {} s out of log-time order (a block is logged at \
                  its last sample, a pulse at its time)",
                 REORDER_WINDOW_NS as f64 * 1e-9
