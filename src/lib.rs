@@ -24,6 +24,7 @@
 
 pub mod analysis;
 pub mod calibrate;
+pub mod charts;
 pub mod cli;
 pub mod crack;
 pub mod daq;
@@ -32,7 +33,6 @@ pub mod diagnose;
 pub mod dynamics;
 pub mod error;
 pub mod faults;
-pub mod figures;
 pub mod maps;
 pub mod model_summary;
 pub mod names;

@@ -6,11 +6,13 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rayon::prelude::*;
 
 use crackrig::Error;
 use crackrig::calibrate::rig_file::CalibratedRig;
+use crackrig::charts::{self, Format};
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::stdout::Printer;
 use crackrig::output::{check_outputs, create_output_dir};
@@ -59,39 +61,27 @@ struct CalibrateArgs {
     force: bool,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum MethodArg {
-    /// Fit the whole 2X Bode curve, amplitude and phase (default)
-    Fit,
-    /// The paper's Section 5: resonance speed picks a contour, magnitude the point
-    Paper,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum AssumeArg {
-    /// Gaping fatigue crack (Eqs. 15-22)
-    Gfc,
-    /// Machined notch (Eqs. 11-14)
-    Notch,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum C45Arg {
-    Full,
-    Table,
+/// `--assume`'s values: the crack models the analyzer can fit (a model of
+/// no crack has no depth or location to estimate).
+fn assumed_model() -> impl TypedValueParser<Value = CrackModel> {
+    PossibleValuesParser::new([
+        PossibleValue::new("gfc").help("Gaping fatigue crack (Eqs. 15-22)"),
+        PossibleValue::new("notch").help("Machined notch (Eqs. 11-14)"),
+    ])
+    .map(|s| CrackModel::from_str(&s, false).expect("each possible value names a crack model"))
 }
 
 #[derive(Args, Clone)]
 struct DiagnoseOpts {
     /// Diagnostic procedure
     #[arg(long, value_enum, default_value = "fit")]
-    method: MethodArg,
+    method: Method,
     /// Crack model the analyzer assumes (it may differ from the one that made the data)
-    #[arg(long, value_enum, default_value = "gfc")]
-    assume: AssumeArg,
+    #[arg(long, value_parser = assumed_model(), default_value = "gfc")]
+    assume: CrackModel,
     /// c45 convention of the assumed GFC's local compliance
     #[arg(long, value_enum, default_value = "full")]
-    c45: C45Arg,
+    c45: C45Convention,
     /// Chance that an uncracked run is reported cracked, in (0, 0.5]
     #[arg(long, default_value_t = 1e-3, value_name = "P")]
     false_alarm_rate: f64,
@@ -119,8 +109,8 @@ struct DiagnoseArgs {
     #[arg(long, value_name = "DIR", alias = "plot")]
     plot_dir: Option<PathBuf>,
     /// Plot format
-    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
-    format: String,
+    #[arg(long, value_enum, default_value = "png")]
+    format: Format,
     /// Replace output files that exist (without it, a command that would replace one writes nothing)
     #[arg(long)]
     force: bool,
@@ -165,8 +155,8 @@ struct ReportArgs {
     #[arg(long, value_name = "HZ")]
     orbit_speed_hz: Option<f64>,
     /// Plot format
-    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
-    format: String,
+    #[arg(long, value_enum, default_value = "png")]
+    format: Format,
     /// Analyse the intact prefix of a recording that was cut short
     #[arg(long)]
     allow_incomplete: bool,
@@ -195,18 +185,9 @@ fn options(o: &DiagnoseOpts) -> anyhow::Result<Options> {
         );
     }
     Ok(Options {
-        method: match o.method {
-            MethodArg::Fit => Method::Fit,
-            MethodArg::Paper => Method::Paper,
-        },
-        assume: match o.assume {
-            AssumeArg::Gfc => CrackModel::Gfc,
-            AssumeArg::Notch => CrackModel::Notch,
-        },
-        convention: match o.c45 {
-            C45Arg::Full => C45Convention::Full,
-            C45Arg::Table => C45Convention::Table,
-        },
+        method: o.method,
+        assume: o.assume,
+        convention: o.c45,
         false_alarm_rate: o.false_alarm_rate,
         allow_incomplete: o.allow_incomplete,
         keep_tilts: false,
@@ -217,7 +198,7 @@ fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
     let mut opts = options(&a.opts)?;
     opts.keep_tilts = a.plot_dir.is_some();
     if let Some(dir) = &a.plot_dir {
-        let planned = crackrig::diagnose::plots::diagnosis_plot_paths(dir, &a.format);
+        let planned = charts::diagnosis::paths(dir, a.format);
         check_outputs(&planned, a.force)?;
     }
     let rig = a
@@ -230,8 +211,7 @@ fn run_diagnose(a: DiagnoseArgs, out: &mut Printer) -> anyhow::Result<Status> {
             .map_err(incomplete_hint)?;
     if let Some(dir) = &a.plot_dir {
         create_output_dir("--plot-dir", dir)?;
-        let written =
-            crackrig::diagnose::plots::diagnosis_plots(&d, &analysis, &opts, dir, &a.format)?;
+        let written = charts::diagnosis::write(&d, &analysis, &opts, dir, a.format)?;
         for p in written {
             eprintln!("wrote {}", p.display());
         }
@@ -272,6 +252,12 @@ fn incomplete_hint(e: Error) -> Error {
     }
 }
 
+/// The name a flag gives `v` on the command line.
+fn value_name(v: impl ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or_else(String::new, |p| p.get_name().to_string())
+}
+
 fn name_of(p: &Path) -> String {
     p.file_name().map_or_else(
         || p.display().to_string(),
@@ -301,7 +287,7 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
     }
     if let Some(dir) = &a.output {
         let mut planned: Vec<PathBuf> = SCORE_FILES.iter().map(|f| dir.join(f)).collect();
-        planned.extend(crackrig::diagnose::plots::score_plot_paths(dir));
+        planned.extend(charts::accuracy::paths(dir));
         check_outputs(&planned, a.force)?;
     }
     let files = score::collect_files(&a.inputs)?;
@@ -365,36 +351,33 @@ fn run_score(a: ScoreArgs, out: &mut Printer) -> anyhow::Result<Status> {
             .collect()
     });
     bar.finish_and_clear();
-    let report = score::report(scored, tol);
+    let scores = score::tabulate(scored, tol);
     let title = match &a.estimates {
         Some(p) => format!("Scores of {}", name_of(p)),
         None => format!(
             "crackdiag score: method {}, assuming {}",
-            match opts.method {
-                Method::Fit => "fit",
-                Method::Paper => "paper",
-            },
+            value_name(opts.method),
             opts.assume.name()
         ),
     };
-    let md = report.markdown(&title);
+    let md = scores.markdown(&title);
     match &a.output {
         Some(dir) => {
             create_output_dir("--output", dir)?;
             let [results, summary, by_crack, confusion, report_md] =
                 SCORE_FILES.map(|f| dir.join(f));
-            crackrig::output::write_csv(&results, &report.files)?;
-            crackrig::output::write_csv(&summary, &report.by_noise)?;
-            crackrig::output::write_csv(&by_crack, &report.by_crack)?;
+            crackrig::output::write_csv(&results, &scores.files)?;
+            crackrig::output::write_csv(&summary, &scores.by_noise)?;
+            crackrig::output::write_csv(&by_crack, &scores.by_crack)?;
             crackrig::output::write_text(
                 &confusion,
-                &(serde_json::to_string_pretty(&report.confusion)? + "\n"),
+                &(serde_json::to_string_pretty(&scores.confusion)? + "\n"),
             )?;
             crackrig::output::write_text(&report_md, &md)?;
-            let plots = crackrig::diagnose::plots::score_plots(&report, dir)?;
+            let plots = charts::accuracy::write(&scores, dir)?;
             eprintln!(
                 "scored {} files into {} (results.csv, summary.csv, by-crack.csv, confusion.json, report.md, {})",
-                report.files.len(),
+                scores.files.len(),
                 dir.display(),
                 plots
                     .iter()
@@ -443,17 +426,14 @@ fn score_one(
         let e = ext.by_case.get(&score::case_id(name));
         return score::score_external(name, noise, shaft_mm, &truth, e, tol);
     }
-    match diagnose::diagnose(f, opts) {
+    match diagnose::diagnose_recording(&rec, opts, None) {
         Ok((d, _)) => score::score_diagnosis(&d, name, shaft_mm, tol),
         Err(e) => score::failed(name, noise, Some(&truth), e.to_string()),
     }
 }
 
 fn run_report(a: ReportArgs, out: &mut Printer) -> anyhow::Result<Status> {
-    check_outputs(
-        &crackrig::diagnose::report::plot_paths(&a.plot_dir, &a.format),
-        a.force,
-    )?;
+    check_outputs(&charts::vibration::paths(&a.plot_dir, a.format), a.force)?;
     let opts = Options {
         allow_incomplete: a.allow_incomplete,
         keep_tilts: true,
@@ -461,13 +441,8 @@ fn run_report(a: ReportArgs, out: &mut Printer) -> anyhow::Result<Status> {
     };
     let (d, analysis) = diagnose::diagnose(&a.file, &opts).map_err(incomplete_hint)?;
     create_output_dir("--plot-dir", &a.plot_dir)?;
-    let written = crackrig::diagnose::report::report_plots(
-        &d,
-        &analysis,
-        &a.plot_dir,
-        &a.format,
-        a.orbit_speed_hz,
-    )?;
+    let written = charts::vibration::write(&d, &analysis, &a.plot_dir, a.format, a.orbit_speed_hz)
+        .map_err(|e| e.renamed(&[("orbit_speed_hz", "--orbit-speed-hz")]))?;
     for p in written {
         writeln!(out, "{}", p.display())?;
     }
