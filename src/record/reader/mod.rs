@@ -17,7 +17,8 @@
 //! length is checked against the bytes really in the file before anything
 //! is read or allocated for it, and a record's fields against the record
 //! before the crate parses it ([`parse`]). A file that is not MCAP at all is
-//! an [`Error::Parse`]; a record that fails its framing or CRC is
+//! [`Error::Unsuitable`] (bad input, not damaged data); a record that fails
+//! its framing or CRC, or a message that does not decode, is
 //! [`Error::Damaged`].
 //!
 //! A file without a valid footer (still being written, or cut short) is
@@ -45,6 +46,7 @@ use super::{
 };
 use crate::error::{Error, Result};
 use feed::{Feed, FeedError, read_at};
+pub(crate) use parse::record_name;
 use parse::{op_name, parse};
 use summary::RECORD_HEAD;
 pub(crate) use walk::chunk_reader;
@@ -135,9 +137,9 @@ impl RecordMessage {
             SCHEMA_TRUTH_CRACK => TruthCrack::decode(bytes).map(Decoded::TruthCrack),
             _ => return Ok(Decoded::Other),
         };
-        decoded.map_err(|e| Error::Parse {
-            context: format!("{} message {}", self.topic, self.sequence),
-            message: format!(
+        decoded.map_err(|e| Error::Damaged {
+            path: format!("{} message {}", self.topic, self.sequence),
+            problem: format!(
                 "not a valid {} (log time {} ns, {} bytes): {e}",
                 self.schema_name,
                 self.log_time_ns,
@@ -384,7 +386,7 @@ impl Recording {
             .and_then(|mut f| read_at(&mut f, span.offset, 1))
             .map_err(|e| Error::io(&self.path, e))?;
         if !inside || span.length < RECORD_HEAD as u64 || opcode.first() != Some(&op::CHUNK) {
-            return Err(self.parse_err(format!(
+            return Err(self.damaged(format!(
                 "the summary's chunk index points at bytes {}..+{}, which are not a chunk record inside the data section (bytes {}..{})",
                 span.offset, span.length, self.data_start, self.data_end
             )));
@@ -611,7 +613,7 @@ impl Recording {
                     .checked_add(length)
                     .is_some_and(|end| end <= self.data_end);
             if !inside || length < RECORD_HEAD as u64 {
-                return Err(self.parse_err(format!(
+                return Err(self.damaged(format!(
                     "the summary's {} index points at bytes {offset}..+{length}, outside the data section (bytes {}..{})",
                     op_name(opcode),
                     self.data_start,
@@ -634,7 +636,7 @@ impl Recording {
             });
             match parsed {
                 Ok(Some(Ok(()))) => {}
-                Ok(Some(Err(m))) => return Err(self.parse_err(m)),
+                Ok(Some(Err(m))) => return Err(self.damaged(m)),
                 Ok(None) => {}
                 Err(e) => return Err(self.feed_err(offset, None, e)),
             }
@@ -666,7 +668,7 @@ impl Recording {
             match parsed {
                 Ok(None) | Ok(Some(Ok(true))) => return Ok(()),
                 Ok(Some(Ok(false))) => {}
-                Ok(Some(Err(m))) => return Err(self.parse_err(m)),
+                Ok(Some(Err(m))) => return Err(self.damaged(m)),
                 Err(e) => return Err(self.feed_err(pos, Some(index), e)),
             }
             index += 1;
@@ -677,10 +679,10 @@ impl Recording {
         let index = index.map_or(String::new(), |i| format!(" (record #{i})"));
         match e {
             FeedError::CutOff { present } => {
-                self.parse_err(format!("{}{index}", self.describe_cut(at, present)))
+                self.damaged(format!("{}{index}", self.describe_cut(at, present)))
             }
             FeedError::Io(e) => Error::io(&self.path, e),
-            FeedError::Mcap(e) => self.parse_err(format!("record at byte {at}{index}: {e}")),
+            FeedError::Mcap(e) => self.damaged(format!("record at byte {at}{index}: {e}")),
         }
     }
 
@@ -709,7 +711,7 @@ impl Recording {
     }
 
     /// A record of the data section that fails its framing or checks.
-    fn parse_err(&self, message: String) -> Error {
+    fn damaged(&self, message: String) -> Error {
         Error::Damaged {
             path: self.path.display().to_string(),
             problem: message,
@@ -738,9 +740,9 @@ fn truncated_message(len: usize) -> String {
 fn check_magic(path: &Path, data: &[u8]) -> Result<()> {
     let shown = || path.display().to_string();
     if data.is_empty() {
-        return Err(Error::Parse {
-            context: shown(),
-            message: "empty file (0 bytes): not an MCAP file".into(),
+        return Err(Error::Unsuitable {
+            path: shown(),
+            problem: "empty file (0 bytes): not an MCAP file".into(),
         });
     }
     if data.len() < MAGIC.len() && MAGIC.starts_with(data) {
@@ -756,9 +758,9 @@ fn check_magic(path: &Path, data: &[u8]) -> Result<()> {
             .map(|b| format!("{b:02x}"))
             .collect::<Vec<_>>()
             .join(" ");
-        return Err(Error::Parse {
-            context: path.display().to_string(),
-            message: format!(
+        return Err(Error::Unsuitable {
+            path: path.display().to_string(),
+            problem: format!(
                 "not an MCAP file: bad magic at byte 0 (found {shown}, expected 89 4d 43 41 50 30 0d 0a)"
             ),
         });

@@ -110,24 +110,57 @@ fn take_field(body: &[u8], pos: usize, field: Field) -> std::result::Result<usiz
     }
 }
 
-pub(super) fn op_name(opcode: u8) -> String {
+/// A record's name as the MCAP specification spells it (`MessageIndex`),
+/// or its opcode in hex if it has none.
+pub(crate) fn record_name(opcode: u8) -> String {
     let name = match opcode {
-        op::HEADER => "header",
-        op::FOOTER => "footer",
-        op::SCHEMA => "schema",
-        op::CHANNEL => "channel",
-        op::MESSAGE => "message",
-        op::CHUNK => "chunk",
-        op::MESSAGE_INDEX => "message index",
-        op::CHUNK_INDEX => "chunk index",
-        op::ATTACHMENT => "attachment",
-        op::ATTACHMENT_INDEX => "attachment index",
-        op::STATISTICS => "statistics",
-        op::METADATA => "metadata",
-        op::METADATA_INDEX => "metadata index",
-        op::SUMMARY_OFFSET => "summary offset",
-        op::DATA_END => "data end",
+        op::HEADER => "Header",
+        op::FOOTER => "Footer",
+        op::SCHEMA => "Schema",
+        op::CHANNEL => "Channel",
+        op::MESSAGE => "Message",
+        op::CHUNK => "Chunk",
+        op::MESSAGE_INDEX => "MessageIndex",
+        op::CHUNK_INDEX => "ChunkIndex",
+        op::ATTACHMENT => "Attachment",
+        op::ATTACHMENT_INDEX => "AttachmentIndex",
+        op::STATISTICS => "Statistics",
+        op::METADATA => "Metadata",
+        op::METADATA_INDEX => "MetadataIndex",
+        op::SUMMARY_OFFSET => "SummaryOffset",
+        op::DATA_END => "DataEnd",
         _ => return format!("opcode 0x{opcode:02x}"),
     };
     name.to_string()
+}
+
+/// A record's name in lower-case words (`message index`), as the reader's
+/// messages use it in a sentence.
+pub(super) fn op_name(opcode: u8) -> String {
+    let name = record_name(opcode);
+    if name.starts_with("opcode ") {
+        return name;
+    }
+    let mut words = String::new();
+    for c in name.chars() {
+        if c.is_ascii_uppercase() && !words.is_empty() {
+            words.push(' ');
+        }
+        words.push(c.to_ascii_lowercase());
+    }
+    words
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn op_names_are_the_record_names_in_words() {
+        assert_eq!(record_name(op::MESSAGE_INDEX), "MessageIndex");
+        assert_eq!(op_name(op::MESSAGE_INDEX), "message index");
+        assert_eq!(op_name(op::DATA_END), "data end");
+        assert_eq!(op_name(op::STATISTICS), "statistics");
+        assert_eq!(op_name(0x7f), "opcode 0x7f");
+    }
 }

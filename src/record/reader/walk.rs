@@ -87,7 +87,7 @@ impl<'a> Walker<'a> {
 
     fn fail(&mut self, message: String) -> Option<Result<Item>> {
         self.done = true;
-        Some(Err(self.rec.parse_err(message)))
+        Some(Err(self.rec.damaged(message)))
     }
 
     fn step(&mut self) -> Option<Result<Item>> {
