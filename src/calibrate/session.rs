@@ -247,9 +247,9 @@ fn tap_fit(signals: &Signals, file: &str) -> Result<RingDownFit> {
         .tilts
         .as_ref()
         .ok_or_else(|| Error::Model(format!("{file}: no tilt series was kept")))?;
-    let strike = ring_down::strike_index(&tilts.xi, &tilts.eta).map_err(|e| Error::Parse {
-        context: file.to_string(),
-        message: format!("a recording at rest, but no tap test in it: {e}"),
+    let strike = ring_down::strike_index(&tilts.xi, &tilts.eta).map_err(|e| Error::Unsuitable {
+        path: file.to_string(),
+        problem: format!("a recording at rest, but no tap test in it: {e}"),
     })?;
     ring_down::fit_ring_down(&tilts.xi, &tilts.eta, tilts.sample_rate_hz, strike)
 }

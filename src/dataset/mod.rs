@@ -194,8 +194,8 @@ fn factor_columns(sweep: &Sweep) -> Result<Vec<String>> {
     let mut seen: std::collections::BTreeMap<String, &str> = Default::default();
     for (key, _) in &sweep.factors {
         if let Some(other) = seen.insert(factor_column(key), key) {
-            return Err(Error::Parse {
-                context: format!("sweep {}", sweep.name),
+            return Err(Error::Conflict {
+                settings: format!("sweep {}", sweep.name),
                 message: format!(
                     "the factors \"{other}\" and \"{key}\" would share the manifest column {}",
                     factor_column(key)
@@ -432,9 +432,10 @@ pub struct MergeSummary {
     pub card: String,
 }
 
-fn parse_err(p: &Path, message: impl std::fmt::Display) -> Error {
-    Error::Parse {
-        context: p.display().to_string(),
+/// A shard manifest that cannot be read as one.
+fn syntax_err(p: &Path, message: impl std::fmt::Display) -> Error {
+    Error::Syntax {
+        input: p.display().to_string(),
         message: message.to_string(),
     }
 }
@@ -465,21 +466,21 @@ pub fn merge_manifests(dir: &Path) -> Result<MergeSummary> {
     let mut header: Option<csv::StringRecord> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
     for p in &parts {
-        let mut r = csv::Reader::from_path(p).map_err(|e| parse_err(p, e))?;
-        let h = r.headers().map_err(|e| parse_err(p, e))?.clone();
+        let mut r = csv::Reader::from_path(p).map_err(|e| syntax_err(p, e))?;
+        let h = r.headers().map_err(|e| syntax_err(p, e))?.clone();
         if header.as_ref().is_some_and(|x| *x != h) {
-            return Err(parse_err(
+            return Err(syntax_err(
                 p,
                 "its columns differ from the other shards' manifests",
             ));
         }
         header = Some(h);
         for rec in r.records() {
-            let rec = rec.map_err(|e| parse_err(p, e))?;
+            let rec = rec.map_err(|e| syntax_err(p, e))?;
             let idx: usize = rec
                 .get(0)
                 .and_then(|v| v.parse().ok())
-                .ok_or_else(|| parse_err(p, "a row without a case_index"))?;
+                .ok_or_else(|| syntax_err(p, "a row without a case_index"))?;
             rows.push((idx, rec));
         }
     }

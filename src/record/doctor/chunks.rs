@@ -41,10 +41,57 @@ impl<'a> Doctor<'a> {
     pub(super) fn chunk(&mut self, header: records::ChunkHeader, at: u64, length: u64) {
         let bytes: &'a [u8] = self.bytes;
         let record = &bytes[at as usize..(at + length) as usize];
+        // After the opcode and the length (9 bytes, as in `walk`).
+        let (open, inner_offset, times) = self.chunk_records(&record[9..], at);
+        if open.readable && inner_offset != header.uncompressed_size {
+            self.report(
+                Check::Integrity,
+                format!(
+                    "chunk at byte {at} holds {inner_offset} bytes of records, its header says {}",
+                    header.uncompressed_size
+                ),
+            );
+        }
+        if let Some((lo, hi)) = times {
+            if lo != header.message_start_time {
+                self.report(
+                    Check::ChunkTimes,
+                    format!(
+                        "chunk at byte {at}: message_start_time {} is not its earliest message log time {lo}",
+                        header.message_start_time
+                    ),
+                );
+            }
+            if hi != header.message_end_time {
+                self.report(
+                    Check::ChunkTimes,
+                    format!(
+                        "chunk at byte {at}: message_end_time {} is not its latest message log time {hi}",
+                        header.message_end_time
+                    ),
+                );
+            }
+        }
+        self.chunks.insert(
+            at,
+            ChunkSeen {
+                length,
+                header,
+                channels: open.counts.keys().copied().collect(),
+                message_index_offsets: BTreeMap::new(),
+                message_index_length: 0,
+            },
+        );
+        self.open_chunk = Some(open);
+    }
+
+    /// Reads the records of the chunk at `at` from its record `body`: the
+    /// chunk as its message indexes will be checked against, the bytes of
+    /// records it held, and the range of its messages' log times.
+    fn chunk_records(&mut self, body: &'a [u8], at: u64) -> (OpenChunk, u64, Option<(u64, u64)>) {
         // The whole chunk record is handed over at once; `input` is what is
         // left to feed (nothing, unless the reader asks past the chunk).
-        // After the opcode and the length (9 bytes, as in `walk`).
-        let mut reader = chunk_reader(&record[9..]);
+        let mut reader = chunk_reader(body);
         let mut input: &[u8] = &[];
         let mut inner_offset = 0u64;
         let mut open = OpenChunk {
@@ -97,46 +144,7 @@ impl<'a> Doctor<'a> {
                 ),
             }
         }
-        if open.readable && inner_offset != header.uncompressed_size {
-            self.report(
-                Check::Integrity,
-                format!(
-                    "chunk at byte {at} holds {inner_offset} bytes of records, its header says {}",
-                    header.uncompressed_size
-                ),
-            );
-        }
-        if let Some((lo, hi)) = times {
-            if lo != header.message_start_time {
-                self.report(
-                    Check::ChunkTimes,
-                    format!(
-                        "chunk at byte {at}: message_start_time {} is not its earliest message log time {lo}",
-                        header.message_start_time
-                    ),
-                );
-            }
-            if hi != header.message_end_time {
-                self.report(
-                    Check::ChunkTimes,
-                    format!(
-                        "chunk at byte {at}: message_end_time {} is not its latest message log time {hi}",
-                        header.message_end_time
-                    ),
-                );
-            }
-        }
-        self.chunks.insert(
-            at,
-            ChunkSeen {
-                length,
-                header,
-                channels: open.counts.keys().copied().collect(),
-                message_index_offsets: BTreeMap::new(),
-                message_index_length: 0,
-            },
-        );
-        self.open_chunk = Some(open);
+        (open, inner_offset, times)
     }
 
     pub(super) fn message_index(&mut self, index: records::MessageIndex, at: u64, length: u64) {

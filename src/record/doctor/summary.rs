@@ -5,8 +5,9 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use mcap::records::op;
+use mcap::records::{self, op};
 
+use super::chunks::ChunkSeen;
 use super::{Check, Doctor, record_name};
 
 impl Doctor<'_> {
@@ -38,64 +39,7 @@ impl Doctor<'_> {
                 );
                 continue;
             };
-            let h = &c.header;
-            let mut found = Vec::new();
-            let mut compare = |what: &str, index: String, chunk: String| {
-                if index != chunk {
-                    found.push(format!(
-                        "the chunk index of the chunk at byte {at} says {what} {index}, the chunk has {chunk}"
-                    ));
-                }
-            };
-            compare("length", ci.chunk_length.to_string(), c.length.to_string());
-            compare(
-                "message start time",
-                ci.message_start_time.to_string(),
-                h.message_start_time.to_string(),
-            );
-            compare(
-                "message end time",
-                ci.message_end_time.to_string(),
-                h.message_end_time.to_string(),
-            );
-            compare(
-                "compression",
-                format!("{:?}", ci.compression),
-                format!("{:?}", h.compression),
-            );
-            compare(
-                "compressed size",
-                ci.compressed_size.to_string(),
-                h.compressed_size.to_string(),
-            );
-            compare(
-                "uncompressed size",
-                ci.uncompressed_size.to_string(),
-                h.uncompressed_size.to_string(),
-            );
-            compare(
-                "message index offsets",
-                format!("{:?}", ci.message_index_offsets),
-                format!("{:?}", c.message_index_offsets),
-            );
-            compare(
-                "message index length",
-                ci.message_index_length.to_string(),
-                c.message_index_length.to_string(),
-            );
-            for channel in &c.channels {
-                if !self.summary_channels.contains(channel) {
-                    found.push(format!(
-                        "the indexed chunk at byte {at} has messages on channel {channel}, which the summary section does not repeat"
-                    ));
-                }
-                let schema = self.channels.get(channel).map_or(0, |ch| ch.schema_id);
-                if schema != 0 && !self.summary_schemas.contains(&schema) {
-                    found.push(format!(
-                        "the indexed chunk at byte {at} has messages of schema {schema}, which the summary section does not repeat"
-                    ));
-                }
-            }
+            let found = self.chunk_index_findings(ci, c);
             for m in found {
                 self.report(Check::ChunkIndex, m);
             }
@@ -116,7 +60,85 @@ impl Doctor<'_> {
         }
     }
 
+    /// What is wrong with the chunk index `ci` of the chunk `c`.
+    fn chunk_index_findings(&self, ci: &records::ChunkIndex, c: &ChunkSeen) -> Vec<String> {
+        let at = ci.chunk_start_offset;
+        let h = &c.header;
+        let mut found = Vec::new();
+        let mut compare = |what: &str, index: String, chunk: String| {
+            if index != chunk {
+                found.push(format!(
+                    "the chunk index of the chunk at byte {at} says {what} {index}, the chunk has {chunk}"
+                ));
+            }
+        };
+        compare("length", ci.chunk_length.to_string(), c.length.to_string());
+        compare(
+            "message start time",
+            ci.message_start_time.to_string(),
+            h.message_start_time.to_string(),
+        );
+        compare(
+            "message end time",
+            ci.message_end_time.to_string(),
+            h.message_end_time.to_string(),
+        );
+        compare(
+            "compression",
+            format!("{:?}", ci.compression),
+            format!("{:?}", h.compression),
+        );
+        compare(
+            "compressed size",
+            ci.compressed_size.to_string(),
+            h.compressed_size.to_string(),
+        );
+        compare(
+            "uncompressed size",
+            ci.uncompressed_size.to_string(),
+            h.uncompressed_size.to_string(),
+        );
+        compare(
+            "message index offsets",
+            format!("{:?}", ci.message_index_offsets),
+            format!("{:?}", c.message_index_offsets),
+        );
+        compare(
+            "message index length",
+            ci.message_index_length.to_string(),
+            c.message_index_length.to_string(),
+        );
+        for channel in &c.channels {
+            if !self.summary_channels.contains(channel) {
+                found.push(format!(
+                    "the indexed chunk at byte {at} has messages on channel {channel}, which the summary section does not repeat"
+                ));
+            }
+            let schema = self.channels.get(channel).map_or(0, |ch| ch.schema_id);
+            if schema != 0 && !self.summary_schemas.contains(&schema) {
+                found.push(format!(
+                    "the indexed chunk at byte {at} has messages of schema {schema}, which the summary section does not repeat"
+                ));
+            }
+        }
+        found
+    }
+
     pub(super) fn check_summary_indexes(&mut self) {
+        let found = [
+            self.attachment_index_findings(),
+            self.metadata_index_findings(),
+            self.summary_offset_findings(),
+            self.footer_findings(),
+        ]
+        .concat();
+        for m in found {
+            self.report(Check::SummaryIndex, m);
+        }
+    }
+
+    /// The attachment indexes against the attachments.
+    fn attachment_index_findings(&self) -> Vec<String> {
         let mut found = Vec::new();
         for ai in &self.attachment_indexes {
             match self.attachments.get(&ai.offset) {
@@ -160,6 +182,12 @@ impl Doctor<'_> {
                 self.attachments.len()
             ));
         }
+        found
+    }
+
+    /// The metadata indexes against the metadata records.
+    fn metadata_index_findings(&self) -> Vec<String> {
+        let mut found = Vec::new();
         for mi in &self.metadata_indexes {
             match self.metadata.get(&mi.offset) {
                 None => found.push(format!(
@@ -184,6 +212,12 @@ impl Doctor<'_> {
                 self.metadata.len()
             ));
         }
+        found
+    }
+
+    /// The summary offsets against the summary records they span.
+    fn summary_offset_findings(&self) -> Vec<String> {
+        let mut found = Vec::new();
         for so in &self.summary_offsets {
             let end = so.group_start.saturating_add(so.group_length);
             let group: Vec<_> = self
@@ -209,6 +243,12 @@ impl Doctor<'_> {
                 ));
             }
         }
+        found
+    }
+
+    /// The footer's offsets against the summary section.
+    fn footer_findings(&self) -> Vec<String> {
+        let mut found = Vec::new();
         if let Some((_, f)) = &self.footer {
             let summary_start = self.summary_records.first().map_or(0, |r| r.0);
             if f.summary_start != summary_start {
@@ -229,9 +269,7 @@ impl Doctor<'_> {
                 ));
             }
         }
-        for m in found {
-            self.report(Check::SummaryIndex, m);
-        }
+        found
     }
 
     pub(super) fn check_statistics(&mut self) {

@@ -62,23 +62,7 @@ impl<'a> Doctor<'a> {
         }
         let record = match mcap::parse_record(opcode, body) {
             Ok(r) => r,
-            Err(e) => {
-                // Known to be there, so that its index is not reported too.
-                match opcode {
-                    op::ATTACHMENT => drop(self.attachments.insert(at, None)),
-                    op::METADATA => drop(self.metadata.insert(at, None)),
-                    _ => {}
-                }
-                let check = match e {
-                    mcap::McapError::BadAttachmentCrc { .. } => Check::Integrity,
-                    _ => Check::Records,
-                };
-                let name = record_name(opcode);
-                return self.report(
-                    check,
-                    format!("{name} record at byte {at} does not parse: {e}"),
-                );
-            }
+            Err(e) => return self.unparsed(opcode, at, &e),
         };
         if self.records_seen == 1 && opcode != op::HEADER {
             self.report(
@@ -90,24 +74,7 @@ impl<'a> Doctor<'a> {
             );
         }
         match record {
-            Record::Header(h) => {
-                if self.records_seen != 1 {
-                    self.report(Check::Records, format!("a second Header at byte {at}"));
-                }
-                if h.library.is_empty() {
-                    self.report(
-                        Check::Records,
-                        "Header.library is empty: it should name the software that wrote the file"
-                            .into(),
-                    );
-                }
-                if !matches!(h.profile.as_str(), "" | "ros1" | "ros2") {
-                    self.report(
-                        Check::Records,
-                        format!("Header.profile {:?} is not a well-known profile", h.profile),
-                    );
-                }
-            }
+            Record::Header(h) => self.header(&h, at),
             Record::Schema { header, data } => self.schema(header, &data, at),
             Record::Channel(c) => self.channel(c, at),
             Record::Message { header, .. } => {
@@ -148,6 +115,43 @@ impl<'a> Doctor<'a> {
                 Check::Records,
                 format!("unknown record opcode 0x{opcode:02x} at byte {at}"),
             ),
+        }
+    }
+
+    /// A top-level record that does not parse.
+    fn unparsed(&mut self, opcode: u8, at: u64, e: &mcap::McapError) {
+        // Known to be there, so that its index is not reported too.
+        match opcode {
+            op::ATTACHMENT => drop(self.attachments.insert(at, None)),
+            op::METADATA => drop(self.metadata.insert(at, None)),
+            _ => {}
+        }
+        let check = match e {
+            mcap::McapError::BadAttachmentCrc { .. } => Check::Integrity,
+            _ => Check::Records,
+        };
+        let name = record_name(opcode);
+        self.report(
+            check,
+            format!("{name} record at byte {at} does not parse: {e}"),
+        );
+    }
+
+    fn header(&mut self, h: &records::Header, at: u64) {
+        if self.records_seen != 1 {
+            self.report(Check::Records, format!("a second Header at byte {at}"));
+        }
+        if h.library.is_empty() {
+            self.report(
+                Check::Records,
+                "Header.library is empty: it should name the software that wrote the file".into(),
+            );
+        }
+        if !matches!(h.profile.as_str(), "" | "ros1" | "ros2") {
+            self.report(
+                Check::Records,
+                format!("Header.profile {:?} is not a well-known profile", h.profile),
+            );
         }
     }
 
