@@ -5,12 +5,10 @@
 //! depth within 5 pp and the gaping-model mismatch stated; a crack with a
 //! misalignment is still a crack; and `score` tabulates the classes.
 
-mod common;
-
 use std::path::Path;
 
-use common::fault_runs::fault_case;
-use common::{FAILURE, crackdiag};
+use crate::common::fault_runs::fault_case;
+use crate::common::{FAILURE, crackdiag};
 use crackrig::diagnose::{self, Diagnosis, Options, WarningKind};
 use crackrig::faults::FaultClass;
 use rayon::prelude::*;

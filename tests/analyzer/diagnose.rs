@@ -3,8 +3,6 @@
 //! the paper method's sweep correction, scoring over a noise sweep (and of
 //! external estimates), and hostile files.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -13,10 +11,11 @@ use crackrig::diagnose::{self, Method, Options, WarningKind};
 use crackrig::scenario::Scenario;
 use crackrig::simulate::{self, simulate};
 use crackrig::{Rig, Rotor};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-const CRACKRIG: &str = env!("CARGO_BIN_EXE_crackrig");
-const CRACKDIAG: &str = env!("CARGO_BIN_EXE_crackdiag");
+use crate::common::{self, CRACKDIAG, CRACKRIG, framing};
 
 fn quiet() -> simulate::Options {
     simulate::Options { progress: false }
@@ -264,13 +263,10 @@ fn uncracked_runs_report_no_crack_and_a_small_crack_is_detected() {
     assert!(d.detected, "{:?}", d.detection);
 }
 
+/// Runs `cmd`; gives its exit status (-1 for a signal), stdout and stderr.
 fn run(cmd: &mut Command) -> (i32, String, String) {
-    let out = cmd.output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let out = common::run_command(cmd);
+    (out.code().unwrap_or(-1), out.stdout_text(), out.stderr)
 }
 
 #[test]
@@ -636,22 +632,6 @@ fn clipped_samples_are_left_out_and_counted() {
     assert!((e.depth_pct - 40.0).abs() < 2.0, "{e:?}");
 }
 
-/// Offsets of every record in an MCAP file (after the 8-byte magic: opcode
-/// u8, length u64 LE, body).
-fn record_offsets(b: &[u8]) -> Vec<usize> {
-    let mut out = Vec::new();
-    let mut at = 8;
-    while at + 9 <= b.len() {
-        out.push(at);
-        let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
-        at = match at.checked_add(9 + len) {
-            Some(n) => n,
-            None => break,
-        };
-    }
-    out
-}
-
 #[test]
 fn cut_and_corrupted_recordings_never_panic_the_analyzer() {
     let dir = tempfile::tempdir().unwrap();
@@ -661,16 +641,11 @@ fn cut_and_corrupted_recordings_never_panic_the_analyzer() {
         &[("speed.end_hz", "55"), ("daq.block_size", "100")],
     );
     let bytes = std::fs::read(&good).unwrap();
-    let mut cuts: Vec<usize> = record_offsets(&bytes);
+    let mut cuts: Vec<usize> = framing::records(&bytes).iter().map(|r| r.start).collect();
     cuts.extend(cuts.clone().iter().map(|c| c + 5));
-    // Deterministic "random" offsets (an LCG: no dependency, same every run).
-    let mut x: u64 = 0x2545_f491_4f6c_dd1d;
-    for _ in 0..40 {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        cuts.push((x >> 33) as usize % bytes.len());
-    }
+    // Random offsets from a fixed seed, the same on every run.
+    let mut rng = ChaCha8Rng::seed_from_u64(0x2545_f491_4f6c_dd1d);
+    cuts.extend((0..40).map(|_| rng.random_range(0..bytes.len())));
     let p = dir.path().join("cut.mcap");
     let (mut refused, mut analysed) = (0, 0);
     for &c in &cuts {
@@ -816,11 +791,11 @@ fn warnings_name_a_peak_off_the_record_and_a_model_that_does_not_fit() {
     let (d, _) = diagnose::diagnose(&full, &Options::default()).unwrap();
     assert!(d.warnings.is_empty(), "{:?}", d.warnings);
     // And the JSON carries the list, kind and message.
-    let out = Command::new(CRACKDIAG)
-        .args(["diagnose", "--json", "--assume", "notch"])
-        .arg(&full)
-        .output()
-        .unwrap();
+    let out = common::run_command(
+        Command::new(CRACKDIAG)
+            .args(["diagnose", "--json", "--assume", "notch"])
+            .arg(&full),
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(
         v["warnings"]

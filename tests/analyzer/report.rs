@@ -5,11 +5,11 @@
 //! amplitude and its backward 2X is far smaller, and so is the cascade's
 //! order-2 column.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{CRACKDIAG, CRACKRIG, FAILURE};
+use crate::common::{CRACKDIAG, CRACKRIG, FAILURE};
 use crackrig::analysis::{self, ReadOptions, spectrum};
 use crackrig::diagnose::report;
 use crackrig::scenario::Scenario;

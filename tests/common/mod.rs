@@ -10,6 +10,7 @@
 #![allow(dead_code)]
 
 pub mod fault_runs;
+pub mod framing;
 pub mod signals_reference;
 
 use std::io::Read;
@@ -129,6 +130,13 @@ pub fn finish(mut child: Child, what: &str, deadline: Duration) -> Run {
 pub fn run(bin: &str, args: &[&str]) -> Run {
     let what = format!("{bin} {}", args.join(" "));
     finish(spawn(Command::new(bin).args(args)), &what, DEADLINE)
+}
+
+/// Runs `cmd` (built with paths, a directory or an environment that
+/// [`run`] cannot give) to the end.
+pub fn run_command(cmd: &mut Command) -> Run {
+    let what = format!("{cmd:?}");
+    finish(spawn(cmd), &what, DEADLINE)
 }
 
 pub fn crackrig(args: &[&str]) -> Run {

@@ -5,11 +5,11 @@
 //! every command that writes files ("Output files"), and a quiet end when
 //! the reader of stdout has gone (`| head`).
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{
+use crate::common::{
     CRACKDIAG, CRACKRIG, DAMAGED, FAILURE, Run, USAGE, crackdiag, crackrig, with_closed_stdout,
 };
 

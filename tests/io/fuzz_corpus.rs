@@ -16,7 +16,7 @@
 //! silent wrong answer, or a fix that turned a clear error into a silent
 //! success.
 
-#[path = "../fuzz/src/lib.rs"]
+#[path = "../../fuzz/src/lib.rs"]
 #[allow(dead_code)]
 mod harness;
 

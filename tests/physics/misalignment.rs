@@ -6,7 +6,7 @@
 //! without one; a rigid support and bad keys are refused by name; the
 //! truth names the misalignment.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 use std::path::Path;

@@ -4,11 +4,9 @@
 //! whirl against a crack's forward 2X, an unreachable clearance, and the
 //! edges (scenario errors, truth).
 
-mod common;
-
 use std::path::Path;
 
-use common::{FAILURE, crackrig};
+use crate::common::{FAILURE, crackrig};
 use crackrig::analysis::signals::TiltSeries;
 use crackrig::analysis::spectrum::full_spectrum;
 use crackrig::dynamics::integrate::{ConstantSpeed, Imbalance, SpeedProfile, StateVector};

@@ -6,12 +6,12 @@
 //! model's natural frequencies at rest of the machine as built, the
 //! as-built modulus and damping, the runout put into the scenario.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use common::{FAILURE, crackdiag};
+use crate::common::{FAILURE, crackdiag};
 use crackrig::calibrate::rig_file::CalibratedRig;
 use crackrig::calibrate::session::{self, Outcome};
 use crackrig::diagnose::{self, Options};

@@ -6,11 +6,11 @@
 //! logged late, a block missing); a copy whose pulses are later than the
 //! reorder window allows is refused, not misread.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::signals_reference::{Reference, collect_sort_track};
+use crate::common::signals_reference::{Reference, collect_sort_track};
 use crackrig::analysis::{ReadOptions, Signals};
 use crackrig::scenario::Scenario;
 use crackrig::simulate::{self, simulate};

@@ -7,6 +7,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::process::Command;
 
+use crate::common::crackrig;
 use crackrig::Rotor;
 use crackrig::daq::ProbeArray;
 use crackrig::record::{Decoded, Recording};
@@ -318,7 +319,7 @@ fn a_sweeps_recordings_are_doctor_clean() {
     assert!(
         out.status.success(),
         "{}",
-        String::from_utf8_lossy(&out.stderr)
+        out.stderr
     );
     let mut n = 0;
     for e in std::fs::read_dir(dir.path()).unwrap() {
@@ -329,13 +330,6 @@ fn a_sweeps_recordings_are_doctor_clean() {
         }
     }
     assert_eq!(n, 4);
-}
-
-fn crackrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_crackrig"))
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 #[test]
@@ -367,7 +361,7 @@ fn bad_scenarios_fail_by_name_and_leave_nothing_behind() {
         let mut args = vec!["simulate", "fixtures/tiny-gfc.toml", "-o", o];
         args.extend_from_slice(extra);
         let r = crackrig(&args);
-        let err = String::from_utf8_lossy(&r.stderr);
+        let err = &r.stderr;
         assert!(!r.status.success(), "{extra:?} should fail");
         for n in *needles {
             assert!(err.contains(n), "{extra:?}: {err:?} lacks {n:?}");
@@ -379,11 +373,11 @@ fn bad_scenarios_fail_by_name_and_leave_nothing_behind() {
         );
     }
     let r = crackrig(&["simulate", "fixtures/no-such.toml", "-o", o]);
-    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("no-such.toml"));
+    assert!(!r.status.success() && r.stderr.contains("no-such.toml"));
     // An existing output is refused unless --force.
     std::fs::write(&out, "keep").unwrap();
     let r = crackrig(&["simulate", "fixtures/tiny-gfc.toml", "-o", o]);
-    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("--force"));
+    assert!(!r.status.success() && r.stderr.contains("--force"));
     assert_eq!(std::fs::read(&out).unwrap(), b"keep");
 }
 

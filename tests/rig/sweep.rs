@@ -4,35 +4,23 @@
 //! `--verify` hold every recording to its hash.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
+use mcap::records::op;
 use sha2::Digest;
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crackrig"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use crate::common::{CRACKRIG, crackrig as run, framing, run_command};
 
 fn crackrig(args: &[&str]) -> String {
     let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{args:?}: {}", out.stderr);
     String::from_utf8(out.stdout).unwrap()
 }
 
 /// Runs a command that must fail; gives its stdout and stderr together.
 fn crackrig_fails(args: &[&str]) -> String {
     let out = run(args);
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = format!("{}{}", out.stdout_text(), out.stderr);
     assert!(!out.status.success(), "{args:?} succeeded: {text}");
     text
 }
@@ -445,19 +433,13 @@ fn flip(path: &Path, at: usize) {
     std::fs::write(path, b).unwrap();
 }
 
-/// Byte offset of the middle of the first top-level record with `opcode`
-/// (MCAP framing: opcode u8 and length u64 LE after the 8-byte magic).
+/// Byte offset of the middle of the first top-level record with `opcode`.
 fn middle_of_record(path: &Path, opcode: u8) -> usize {
     let b = std::fs::read(path).unwrap();
-    let mut at = 8;
-    loop {
-        let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
-        if b[at] == opcode {
-            return at + 9 + len / 2;
-        }
-        assert!(b[at] != 0x02, "no record {opcode:#x} in {}", path.display());
-        at += 9 + len;
-    }
+    framing::records_of(&b, opcode)
+        .first()
+        .unwrap_or_else(|| panic!("no record {opcode:#x} in {}", path.display()))
+        .middle()
 }
 
 /// The recordings of a dataset directory, sorted.
@@ -476,16 +458,13 @@ fn sweep_with_notes(sweep: &str, dir: &Path, extra: &[&str]) -> (String, String)
     let mut args = vec!["sweep", sweep, "--out", dir.to_str().unwrap()];
     args.extend_from_slice(extra);
     let out = run(&args);
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    );
+    let (stdout, stderr) = (out.stdout_text(), out.stderr);
     assert!(out.status.success(), "{args:?}: {stderr}");
     (stdout, stderr)
 }
 
-const MESSAGE_INDEX: u8 = 0x07;
-const CHUNK: u8 = 0x06;
+const MESSAGE_INDEX: u8 = op::MESSAGE_INDEX;
+const CHUNK: u8 = op::CHUNK;
 
 #[test]
 fn a_resumed_sweep_rewrites_damaged_recordings_instead_of_rehashing_them() {
@@ -667,16 +646,12 @@ fn the_cards_command_regenerates_the_dataset_from_the_dataset_alone() {
         }
         let regen = root.path().join(format!("{name}-regenerated"));
         let args = cards_command(&copy("DATASET.md"), &regen);
-        let out = Command::new(env!("CARGO_BIN_EXE_crackrig"))
-            .args(&args)
-            .current_dir(&alone)
-            .output()
-            .unwrap();
+        let out = run_command(Command::new(CRACKRIG).args(&args).current_dir(&alone));
         assert!(
             out.status.success(),
             "{args:?} in {}: {}",
             alone.display(),
-            String::from_utf8_lossy(&out.stderr)
+            out.stderr
         );
         assert!(
             original == contents(&regen),

@@ -1,0 +1,15 @@
+//! The built binaries at their edges: the command line and its exit
+//! statuses (cli), replay's outputs and transports (replay), fault
+//! injection against the binary (faults), the Foxglove layout (foxglove),
+//! the committed fuzz findings (fuzz_corpus) and the Python examples
+//! (python_examples).
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod cli;
+mod faults;
+mod foxglove;
+mod fuzz_corpus;
+mod python_examples;
+mod replay;
