@@ -15,10 +15,10 @@ use crackrig::calibrate::rig_file::CalibratedRig;
 use crackrig::charts::{self, Format};
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::stdout::Printer;
-use crackrig::output::{check_outputs, create_output_dir};
 use crackrig::crack::{C45Convention, CrackModel};
 use crackrig::diagnose::score::{self, FileScore, Tolerance};
 use crackrig::diagnose::{self, Method, Options};
+use crackrig::output::{check_outputs, create_output_dir};
 use crackrig::record::Recording;
 
 #[derive(Parser)]

@@ -15,8 +15,8 @@ pub mod vibration;
 
 use std::path::{Path, PathBuf};
 
-use crate::output::write_atomically;
 use crate::error::{Error, Result};
+use crate::output::write_atomically;
 use crate::plot;
 
 /// The tilt the paper says must be resolved to tell depth from location

@@ -26,8 +26,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::output::write_atomically;
 use crate::error::{Error, Result};
+use crate::output::write_atomically;
 use crate::scenario::{Case, Sweep};
 use crate::simulate::{Options, simulate};
 

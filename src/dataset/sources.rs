@@ -14,8 +14,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{CARD, MANIFEST, sha256_bytes};
-use crate::output::write_text;
 use crate::error::{Error, Result};
+use crate::output::write_text;
 use crate::scenario::Sweep;
 
 /// Name of the sweep file's copy in the dataset.

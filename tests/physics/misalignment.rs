@@ -336,7 +336,9 @@ fn the_truth_names_the_misalignment_and_its_coupling_only_when_present() {
     let meta = crackrig::simulate::truth_metadata(&t, &plain);
     assert!(meta.keys().all(|k| !k.starts_with("misalignment")));
     assert!(
-        plain.faults().truth_json(&plain.as_built.rig)
+        plain
+            .faults()
+            .truth_json(&plain.as_built.rig)
             .get("misalignment")
             .is_none()
     );

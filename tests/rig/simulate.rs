@@ -316,11 +316,7 @@ fn a_sweeps_recordings_are_doctor_clean() {
         "--out",
         dir.path().to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        out.stderr
-    );
+    assert!(out.status.success(), "{}", out.stderr);
     let mut n = 0;
     for e in std::fs::read_dir(dir.path()).unwrap() {
         let p = e.unwrap().path();

@@ -21,8 +21,8 @@ pub use render::Card;
 
 use super::sha256_file;
 use super::sources::{self, Source};
-use crate::output::write_text;
 use crate::error::{Error, Result};
+use crate::output::write_text;
 use crate::rig::round_edge;
 use crate::scenario::Sweep;
 use crate::simulate::rig_metadata;

@@ -12,8 +12,8 @@ use rand::RngExt;
 
 use super::{FIXTURE, rng, s};
 use crate::common::framing;
-use mcap::records::op;
 use crate::common::{DAMAGED, FAILURE, crackrig};
+use mcap::records::op;
 
 /// A 15 s recording at 10 kHz (three chunks), simulated once per test run.
 fn three_chunks() -> &'static Path {
@@ -197,7 +197,8 @@ fn flipped_bytes_inside_chunks_are_errors_that_name_the_chunk() {
             // the compression name, the records' length and the zstd data.
             let first = at + 9 + 16;
             let mut offsets: Vec<usize> = (first..first + 20).collect();
-            offsets.extend((0..4).map(|_| rng.random_range(first as u64 + 20..end as u64) as usize));
+            offsets
+                .extend((0..4).map(|_| rng.random_range(first as u64 + 20..end as u64) as usize));
             for off in offsets {
                 let mut bad = data.clone();
                 bad[off] ^= 1 << rng.random_range(0..8);

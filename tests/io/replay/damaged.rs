@@ -60,7 +60,9 @@ fn incomplete_files_are_refused_unless_allowed_and_corrupt_ones_fail_clearly() {
     // A damaged chunk: with --check, an error before anything is sent
     // (without it, see a_damaged_chunk_ends_the_replay_after_what_came_before).
     let mut bad = data.clone();
-    let Record { start: s, end: e, .. } = chunks[1];
+    let Record {
+        start: s, end: e, ..
+    } = chunks[1];
     bad[(s + e) / 2] ^= 0x55;
     let bad_path = dir.path().join("bad.mcap");
     std::fs::write(&bad_path, &bad).unwrap();
@@ -230,7 +232,9 @@ fn a_damaged_chunk_ends_the_replay_after_what_came_before() {
             .sum()
     };
     let k = 4;
-    let Record { start: s, end: e, .. } = chunks[k];
+    let Record {
+        start: s, end: e, ..
+    } = chunks[k];
     let mut bad = data.clone();
     bad[(s + e) / 2] ^= 0x55;
     let bad_path = dir.path().join("bad.mcap");

@@ -22,7 +22,6 @@ use crate::common::{self, CRACKRIG, FAILURE, Run};
 
 pub(super) const FIXTURE: &str = "fixtures/tiny-gfc.mcap";
 
-
 /// `crackrig` to be spawned with the test's own pipes.
 pub(super) fn crackrig() -> Command {
     Command::new(CRACKRIG)

@@ -200,10 +200,7 @@ fn a_closed_pipe_ends_quietly_with_status_0_and_loops_repeat() {
             "-o",
             "pipefail",
             "-c",
-            &format!(
-                "{} replay {FIXTURE} --max-rate --loop | head -1",
-                CRACKRIG
-            ),
+            &format!("{} replay {FIXTURE} --max-rate --loop | head -1", CRACKRIG),
         ])
         .output()
         .unwrap();
