@@ -17,7 +17,7 @@ use crackrig::dynamics::campbell_table::CampbellTable;
 use crackrig::model_summary::ModelReport;
 use crackrig::output::{check_outputs, write_csv};
 use crackrig::replay::{Destination, Format, Pattern, ReplayOptions, Target, TopicFilter};
-use crackrig::rig::rig_from_arg;
+use crackrig::rig::{Rig, rig_from_arg};
 use crackrig::scenario::{Scenario, Sweep, parse_override};
 use crackrig::simulate::Options;
 use crackrig::{charts, dataset, maps};
@@ -529,9 +529,23 @@ fn info(a: InfoArgs, out: &mut Printer) -> anyhow::Result<()> {
     Ok(())
 }
 
+impl RigArgs {
+    /// The rig `--rig` names, an error in the flag's name.
+    fn rig(&self) -> crackrig::Result<Rig> {
+        rig_from_arg(&self.rig).map_err(|e| e.renamed(&[("rig", "--rig")]))
+    }
+}
+
+/// The crack's parameters as `crackrig model` and its kin spell them.
+const CRACK_FLAGS: &[(&str, &str)] = &[
+    ("depth_pct", "--depth-pct"),
+    ("location_mm", "--location-mm"),
+];
+
 fn rotor(a: &CrackArgs) -> anyhow::Result<Rotor> {
-    let rig = rig_from_arg(&a.rig.rig)?;
-    let crack = Crack::new(a.crack, a.depth_pct, a.location_mm, a.rig.c45, &rig)?;
+    let rig = a.rig.rig()?;
+    let crack = Crack::new(a.crack, a.depth_pct, a.location_mm, a.rig.c45, &rig)
+        .map_err(|e| e.renamed(CRACK_FLAGS))?;
     Ok(Rotor::new(&rig, &crack)?)
 }
 
@@ -602,7 +616,7 @@ fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
 fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
     let peak_plot = a.plot.as_deref().map(|p| charts::sibling(p, "-peak"));
     check_outputs(&outputs(&[&a.output, &a.plot, &peak_plot]), a.force)?;
-    let rig = rig_from_arg(&a.rig.rig)?;
+    let rig = a.rig.rig()?;
     let (model, conv) = (a.crack, a.rig.c45);
     let depths = parse_range("--depth-pct", &a.depth_pct)?;
     let locs = parse_range("--location-pct", &a.location_pct)?;
@@ -647,7 +661,7 @@ fn map(a: MapArgs, out: &mut Printer) -> anyhow::Result<()> {
 
 fn locus(a: LocusArgs, out: &mut Printer) -> anyhow::Result<()> {
     check_outputs(&outputs(&[&a.output, &a.plot]), a.force)?;
-    let rig = rig_from_arg(&a.rig.rig)?;
+    let rig = a.rig.rig()?;
     let (model, conv) = (a.crack, a.rig.c45);
     let depths = parse_range("--depth-pct", &a.depth_pct)?;
     let l = maps::locus(&rig, model, conv, a.resonance_hz, &depths)?;

@@ -43,7 +43,7 @@ impl Shard {
 
     /// Parses `K/N` with 1 <= K <= N.
     pub fn parse(text: &str) -> Result<Shard> {
-        let bad = || Error::range("--shard", text, "expects K/N with 1 <= K <= N, e.g. 2/8");
+        let bad = || Error::range("shard", text, "expects K/N with 1 <= K <= N, e.g. 2/8");
         let (k, n) = text.split_once('/').ok_or_else(bad)?;
         let (k, n): (usize, usize) = (
             k.trim().parse().map_err(|_| bad())?,
@@ -565,7 +565,7 @@ mod tests {
                 Shard::parse(bad)
                     .unwrap_err()
                     .to_string()
-                    .contains("--shard")
+                    .starts_with("shard = ")
             );
         }
     }

@@ -84,13 +84,9 @@ fn model_reads_a_rig_file_and_prints_text() {
 
 #[test]
 fn bad_input_names_the_field_value_and_range() {
+    // The edge names the flag the user typed, not the library's field.
     let e = fails(&["model", "--crack", "gfc", "--depth-pct", "75"]);
-    assert!(
-        e.contains("crack.depth_pct") && e.contains("75") && e.contains("60"),
-        "{e}"
-    );
-    let e = fails(&["model", "--crack", "crack"]);
-    assert!(e.contains("crack.model") && e.contains("gfc"), "{e}");
+    assert!(e.contains("--depth-pct = 75") && e.contains("60"), "{e}");
     let e = fails(&["model", "--rig", "nonexistent.toml"]);
     assert!(e.contains("nonexistent.toml"), "{e}");
     let e = fails(&["map", "--crack", "gfc", "--depth-pct", "0:60"]);
@@ -98,8 +94,6 @@ fn bad_input_names_the_field_value_and_range() {
         e.contains("--depth-pct") && e.contains("start:stop:step"),
         "{e}"
     );
-    let e = fails(&["model", "--crack", "gfc", "--c45", "half"]);
-    assert!(e.contains("c45") && e.contains("table"), "{e}");
 }
 
 #[test]
@@ -390,6 +384,35 @@ fn usage_errors_exit_2() {
     ] {
         let run = crackdiag(args);
         assert_eq!(run.code(), Some(USAGE), "{args:?}: {}", run.stderr);
+    }
+    // Names are typed at the edge, so both tools refuse a bad one alike:
+    // the flag, the value and the choices.
+    for (run, flag, choices) in [
+        (
+            crackrig(&["model", "--crack", "crack"]),
+            "--crack",
+            "none, notch, gfc",
+        ),
+        (
+            crackrig(&["model", "--crack", "gfc", "--c45", "half"]),
+            "--c45",
+            "full, table",
+        ),
+        (
+            crackdiag(&["diagnose", FIXTURE, "--c45", "half"]),
+            "--c45",
+            "full, table",
+        ),
+    ] {
+        assert_eq!(run.code(), Some(USAGE), "{}", run.stderr);
+        assert!(
+            run.stderr.contains(flag)
+                && run
+                    .stderr
+                    .contains(&format!("[possible values: {choices}]")),
+            "{}",
+            run.stderr
+        );
     }
 }
 

@@ -11,7 +11,9 @@ use std::time::{Duration, Instant};
 
 use crackrig::record::{Decoded, Recording};
 
-use super::{FIXTURE, check_json, crackrig, fails, in_replay_order, lines, not_truth, ok};
+use super::{
+    FIXTURE, check_json, crackrig, fails, fails_with, in_replay_order, lines, not_truth, ok,
+};
 use crate::common::{CRACKRIG, Run, ten_seconds};
 
 #[test]
@@ -247,7 +249,12 @@ fn start_offset_and_duration_cut_the_window() {
     assert!(err.contains("--rate = 5000 is out of range"), "{err}");
     let err = fails(&["replay", FIXTURE, "--duration=-1"]);
     assert!(err.contains("--duration = -1 is out of range"), "{err}");
-    let err = fails(&["replay", FIXTURE, "--to", "tcp://127.0.0.1:1"]);
+    // --to is typed at the edge, so clap refuses an unknown target as a
+    // usage error (status 2), as it does every value not among the choices.
+    let err = fails_with(
+        crate::common::USAGE,
+        &["replay", FIXTURE, "--to", "tcp://127.0.0.1:1"],
+    );
     assert!(
         err.contains("--to = \"tcp://127.0.0.1:1\" is not known"),
         "{err}"
