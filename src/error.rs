@@ -2,7 +2,7 @@
 //! field, the value it was given and the range that is allowed, so that a
 //! scenario author can fix the file without reading the source. The variants
 //! sort failures by what the user can do about them: fix the input
-//! ([`Error::OutOfRange`], [`Error::Parse`], ...), fix the environment
+//! ([`Error::OutOfRange`], [`Error::Toml`], [`Error::Conflict`], ...), fix the environment
 //! ([`Error::Io`], [`Error::OutputExists`]), or get the data again
 //! ([`Error::Incomplete`], [`Error::Damaged`]); the command-line tools choose
 //! their exit status by variant ([`crate::cli::exit`]).
@@ -30,9 +30,6 @@ pub enum Error {
         value: String,
         allowed: String,
     },
-    /// A TOML document that does not parse or does not match the schema.
-    #[error("{context}: {message}")]
-    Parse { context: String, message: String },
     /// A document (scenario, sweep, rig file, `--set` value) that does not
     /// parse as TOML or does not match its schema: `document` names it (a
     /// path, a table, a `--set` pair).

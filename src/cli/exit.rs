@@ -65,7 +65,6 @@ impl Status {
             Error::Incomplete { .. } | Error::Damaged { .. } => Status::Damaged,
             Error::OutOfRange { .. }
             | Error::UnknownName { .. }
-            | Error::Parse { .. }
             | Error::Toml { .. }
             | Error::Syntax { .. }
             | Error::Conflict { .. }
