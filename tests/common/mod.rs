@@ -12,6 +12,7 @@
 pub mod fault_runs;
 pub mod framing;
 pub mod signals_reference;
+pub mod steady_reference;
 
 use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -145,6 +146,24 @@ pub fn crackrig(args: &[&str]) -> Run {
 
 pub fn crackdiag(args: &[&str]) -> Run {
     run(CRACKDIAG, args)
+}
+
+/// Runs `python3` with `args` (a script and its arguments) from the
+/// crate's root; asserts it succeeded and gives its stdout. The packages
+/// come from tests/python/requirements.txt, which .ci/run installs.
+pub fn python3<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
+    let out = Command::new("python3")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 on PATH");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
 }
 
 /// Runs `bin` with `args` and a stdout whose reader has already gone.

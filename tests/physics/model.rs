@@ -5,12 +5,12 @@
 use crackrig::crack::{
     C45Convention, Crack, CrackModel, CrackSection, Dimensionless, LocalCompliance, com_compliance,
 };
-use crackrig::dynamics::integrate::{
-    ConstantSpeed, Imbalance, Integrator, StateVector, to_inertial,
-};
+use crackrig::dynamics::integrate::Imbalance;
 use crackrig::dynamics::{Rotor, Whirl};
 use crackrig::rig::Rig;
-use nalgebra::{Complex, Vector4};
+use nalgebra::Complex;
+
+use crate::common::steady_reference::integrate_steady;
 
 type C64 = Complex<f64>;
 
@@ -229,63 +229,13 @@ fn deep_cracks_stay_finite_and_monotone_through_the_regularisation() {
     }
 }
 
-/// Integrates Eq. (2) from rest at constant speed until the slowest
-/// transient has decayed by e^-18, then projects the inertial tilt onto
-/// 0X, 1X and 2X over whole revolutions.
-struct Measured {
-    static_tilt: C64,
-    fwd1: C64,
-    fwd2: C64,
-    bwd2: C64,
-}
-
-fn integrate(rotor: &Rotor, speed_hz: f64, imbalance: Imbalance) -> Measured {
-    let decay = rotor.stability(speed_hz).slowest_decay_rate;
-    assert!(decay > 0.0, "unstable at {speed_hz} Hz");
-    let per_rev = 256;
-    let dt = 1.0 / (speed_hz * per_rev as f64);
-    let settle_revs = (18.0 / decay * speed_hz).ceil() as usize;
-    let measure_revs = 16;
-    let profile = ConstantSpeed {
-        speed_hz,
-        angle0: 0.0,
-    };
-    let integ = Integrator::new(rotor, imbalance);
-    let mut y = StateVector::zeros();
-    let mut t = 0.0;
-    let (mut s0, mut s1, mut s2f, mut s2b) = (C64::ZERO, C64::ZERO, C64::ZERO, C64::ZERO);
-    let total = (settle_revs + measure_revs) * per_rev;
-    let mut count = 0.0;
-    for k in 0..total {
-        y = integ.step(&profile, t, dt, &y);
-        t = (k + 1) as f64 * dt;
-        if k >= settle_revs * per_rev {
-            let theta = 2.0 * std::f64::consts::PI * speed_hz * t;
-            let q = Vector4::new(y[0], y[1], y[2], y[3]);
-            let g = to_inertial(&q, theta);
-            let z = C64::new(g[2], g[3]);
-            s0 += z;
-            s1 += z * C64::from_polar(1.0, -theta);
-            s2f += z * C64::from_polar(1.0, -2.0 * theta);
-            s2b += z * C64::from_polar(1.0, 2.0 * theta);
-            count += 1.0;
-        }
-    }
-    Measured {
-        static_tilt: s0 / count,
-        fwd1: s1 / count,
-        fwd2: s2f / count,
-        bwd2: s2b / count,
-    }
-}
-
 #[test]
 fn time_integration_agrees_with_harmonic_balance_including_near_resonance() {
     for r in [gfc(40.0, 6.35), notch(40.0, 6.35)] {
         let peak = r.peak_2x().unwrap().speed_hz;
         for n in [0.8 * peak, peak - 0.1, peak, peak + 0.15, 1.1 * peak] {
             let hb = r.steady_state(n);
-            let m = integrate(&r, n, Imbalance::default());
+            let m = integrate_steady(&r, n, Imbalance::default());
             let want = hb.tilt_2x.forward();
             let err = (m.fwd2 - want).norm() / want.norm();
             assert!(
@@ -310,7 +260,7 @@ fn time_integration_agrees_with_harmonic_balance_including_near_resonance() {
 #[test]
 fn uncracked_rotor_has_no_2x_and_imbalance_leaves_the_2x_alone() {
     let r0 = Rotor::undamaged(&Rig::paper()).unwrap();
-    let m = integrate(&r0, 55.0, Imbalance::default());
+    let m = integrate_steady(&r0, 55.0, Imbalance::default());
     // Numerical floor of RK4 at 256 steps per revolution against the static
     // sag: 1e-9 of it is 2.5e-13 rad, eight decades below the paper's 0.5e-4.
     assert!(
@@ -327,8 +277,8 @@ fn uncracked_rotor_has_no_2x_and_imbalance_leaves_the_2x_alone() {
         mass_eccentricity: 2e-5,
         phase: 0.7,
     };
-    let with = integrate(&r, n, imb);
-    let without = integrate(&r, n, Imbalance::default());
+    let with = integrate_steady(&r, n, imb);
+    let without = integrate_steady(&r, n, Imbalance::default());
     assert!((with.fwd2 - without.fwd2).norm() < 1e-6 * without.fwd2.norm());
     // And the 1X it does add is the harmonic-balance imbalance response.
     let h = r.imbalance_tilt(n, imb.mass_eccentricity, imb.phase.to_degrees());
@@ -486,12 +436,14 @@ fn invalid_cracks_are_rejected_by_name() {
     let e = Crack::new(CrackModel::Gfc, 70.0, 6.35, C45Convention::Full, &rig)
         .unwrap_err()
         .to_string();
-    assert!(
-        e.contains("crack.depth_pct") && e.contains("70") && e.contains("60"),
-        "{e}"
-    );
+    // The library names its own parameter; the scenario loader and the
+    // binaries rename it to a TOML key or a flag.
+    assert!(e.starts_with("depth_pct = 70") && e.contains("60"), "{e}");
     let e = Crack::new(CrackModel::Notch, 40.0, 88.5, C45Convention::Full, &rig)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("crack.location_mm") && e.contains("87.9"), "{e}");
+    assert!(
+        e.starts_with("location_mm = 88.5") && e.contains("87.9"),
+        "{e}"
+    );
 }

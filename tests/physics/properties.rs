@@ -21,14 +21,14 @@
 
 use crackrig::crack::{C45Convention, Crack, CrackModel};
 use crackrig::dynamics::Rotor;
-use crackrig::dynamics::integrate::{
-    ConstantSpeed, Imbalance, Integrator, StateVector, to_inertial,
-};
+use crackrig::dynamics::integrate::Imbalance;
 use crackrig::rig::Rig;
 use crackrig::scenario::Scenario;
 use nalgebra::{Complex, Matrix4, Vector4};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
+
+use crate::common::steady_reference::integrate;
 
 type C64 = Complex<f64>;
 
@@ -269,49 +269,6 @@ proptest! {
         };
         let (shallow, deep) = (peak(d1), peak(d2));
         prop_assert!(deep > shallow, "{d2} %: {deep} rad, {d1} %: {shallow} rad at {loc} of L");
-    }
-}
-
-/// The steady response measured by RK4: integrates Eq. (2) from rest at
-/// constant speed until the slowest transient has decayed by e^-18, then
-/// projects the inertial tilt onto 0X, 1X and 2X over whole revolutions
-/// (the method of tests/model.rs).
-struct Measured {
-    static_tilt: C64,
-    fwd1: C64,
-    fwd2: C64,
-}
-
-fn integrate(rotor: &Rotor, speed_hz: f64, imbalance: Imbalance, decay: f64) -> Measured {
-    let per_rev = 256;
-    let dt = 1.0 / (speed_hz * per_rev as f64);
-    let settle_revs = (18.0 / decay * speed_hz).ceil() as usize;
-    let measure_revs = 16;
-    let profile = ConstantSpeed {
-        speed_hz,
-        angle0: 0.0,
-    };
-    let integ = Integrator::new(rotor, imbalance);
-    let mut y = StateVector::zeros();
-    let (mut s0, mut s1, mut s2) = (C64::ZERO, C64::ZERO, C64::ZERO);
-    let mut count = 0.0;
-    for k in 0..(settle_revs + measure_revs) * per_rev {
-        let t = k as f64 * dt;
-        y = integ.step(&profile, t, dt, &y);
-        if k >= settle_revs * per_rev {
-            let theta = 2.0 * std::f64::consts::PI * speed_hz * (t + dt);
-            let g = to_inertial(&Vector4::new(y[0], y[1], y[2], y[3]), theta);
-            let z = C64::new(g[2], g[3]);
-            s0 += z;
-            s1 += z * C64::from_polar(1.0, -theta);
-            s2 += z * C64::from_polar(1.0, -2.0 * theta);
-            count += 1.0;
-        }
-    }
-    Measured {
-        static_tilt: s0 / count,
-        fwd1: s1 / count,
-        fwd2: s2 / count,
     }
 }
 

@@ -5,9 +5,8 @@
 
 use std::f64::consts::PI;
 use std::path::Path;
-use std::process::Command;
 
-use crate::common::crackrig;
+use crate::common::{crackrig, python3};
 use crackrig::Rotor;
 use crackrig::daq::ProbeArray;
 use crackrig::record::{Decoded, Recording};
@@ -413,17 +412,10 @@ fn python_mcap_reader_decodes_every_channel_metadata_and_attachment() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     simulate(&scenario(&[]), &path, &Options::default()).unwrap();
-    let out = Command::new("python3")
-        .arg("tests/python/check_mcap.py")
-        .arg(&path)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = python3(&[
+        Path::new("tests/python/check_mcap.py").as_os_str(),
+        path.as_os_str(),
+    ]);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let rec = Recording::open(&path).unwrap();
     for ch in rec.channels() {

@@ -9,7 +9,7 @@ use std::process::Command;
 use mcap::records::op;
 use sha2::Digest;
 
-use crate::common::{CRACKRIG, crackrig as run, framing, run_command};
+use crate::common::{CRACKRIG, crackrig as run, framing, python3, run_command};
 
 fn crackrig(args: &[&str]) -> String {
     let out = run(args);
@@ -297,17 +297,7 @@ fn the_cards_python_example_runs() {
         .to_string();
     let script = root.path().join("load.py");
     std::fs::write(&script, code).unwrap();
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg(&dir)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = python3(&[script.as_os_str(), dir.as_os_str()]);
     assert_eq!(stdout.lines().count(), 4, "{stdout}");
     assert!(
         stdout
