@@ -1,6 +1,6 @@
 //! The checks behind crackrig's fuzz targets, in one place so that the
 //! libFuzzer targets (`fuzz_targets/*.rs`) and the normal test that replays
-//! the committed corpus (`tests/fuzz_corpus.rs`, which includes this file by
+//! the committed corpus (`tests/io/fuzz_corpus.rs`, which includes this file by
 //! path) run exactly the same code on an input.
 //!
 //! Each check feeds hostile bytes to a path the tools share and panics only

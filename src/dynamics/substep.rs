@@ -16,7 +16,7 @@
 //! most [`MAX_CONTACT_PHASE_PER_STEP`]: a rub in contact for a fifth of the
 //! time pays for the fine steps a fifth of the time. A switch (contact made
 //! or lost) leaves the load continuous with a kink, which would cost RK4 its
-//! order (second instead of fourth, `tests/rub.rs`); a sub-step over which a
+//! order (second instead of fourth, `tests/physics/rub.rs`); a sub-step over which a
 //! switch function changes sign is therefore cut at the switch, located by
 //! the Illinois variant of regula falsi on the Runge-Kutta solution itself,
 //! and finished from there. Both limits come from the convergence against a
@@ -42,8 +42,8 @@ pub const MAX_PHASE_PER_STEP: f64 = 0.3;
 /// at 10 kHz and 70 Hz, where RK4's relative frequency error,
 /// (h w)^4 / 120, is below 4e-5. The tests that pin it: the breathing
 /// crack fully open against the exact stepper through the 2X resonance
-/// (`tests/breathing.rs`), the misaligned coupling against harmonic
-/// balance (`tests/misalignment.rs`), and no load against the exact
+/// (`tests/physics/breathing.rs`), the misaligned coupling against harmonic
+/// balance (`tests/physics/misalignment.rs`), and no load against the exact
 /// stepper (below).
 pub const MAX_SMOOTH_PHASE_PER_STEP: f64 = 0.7;
 

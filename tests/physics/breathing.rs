@@ -114,7 +114,7 @@ fn the_partial_crack_integrates_the_open_strips_alone() {
             assert!(close(got, 0.5 * want), "{pct} %: {half:?} vs {full:?}");
         }
         // The odd integrand's c45 is the literature tables' one-sided c45
-        // (tested against the published values in tests/model.rs), halved
+        // (tested against the published values in tests/physics/model.rs), halved
         // and of the sign of the crack mouth on +Y: the tables integrate
         // |x| over the whole crack, twice the integral over [0, b].
         let table = Dimensionless::at(d, C45Convention::Table);

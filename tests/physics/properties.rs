@@ -1,5 +1,5 @@
 //! Properties of the model and of scenario files over their whole valid
-//! range, checked with proptest on random inputs (tests/model.rs checks the
+//! range, checked with proptest on random inputs (tests/physics/model.rs checks the
 //! same physics at hand-picked points):
 //!
 //! * the compliance at the CoM is symmetric, and positive definite for every
@@ -299,7 +299,7 @@ proptest! {
         let m = integrate(&rotor, n, imbalance, decay);
         let hb = rotor.steady_state(n);
         let st = C64::new(hb.tilt_static[0], hb.tilt_static[1]);
-        // Tolerances: tests/model.rs finds RK4 at 256 steps per revolution
+        // Tolerances: tests/physics/model.rs finds RK4 at 256 steps per revolution
         // within 1e-4 of harmonic balance on the 2X near resonance, and its
         // floor about 1e-9 of the static sag (a shallow crack far from the
         // support has a 2X that small); 1e-8 of the sag leaves a decade.

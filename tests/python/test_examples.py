@@ -4,7 +4,7 @@
 Makes fresh recordings with the built crackrig (a short dwell-step run, a
 short run-up (quiet and noisy) and the 8-run fixtures/noise-sweep.toml dataset), diagnoses
 them with crackdiag, runs both example scripts on the same files and
-compares the numbers. tests/python_examples.rs runs this file under
+compares the numbers. tests/io/python_examples.rs runs this file under
 `cargo test`, passing the binaries in CRACKRIG and CRACKDIAG; by hand, from
 the repository root:
 

@@ -80,7 +80,7 @@ fn streaming_signals_equal_the_collect_sort_track_reference() {
     assert!(lean.tilts.is_none());
     assert_eq!(lean.revolutions, s.revolutions);
 
-    // A linear range the 2X drives the probes out of (tests/diagnose.rs).
+    // A linear range the 2X drives the probes out of (tests/analyzer/diagnose.rs).
     let clipped = simulated(
         dir.path(),
         "fixtures/noise-ramp.toml",

@@ -215,7 +215,7 @@ fn same_scenario_and_seed_give_identical_bytes() {
 fn the_fixture_recording_is_reproduced_exactly() {
     // fixtures/tiny-gfc.mcap is what `crackrig simulate fixtures/tiny-gfc.toml`
     // wrote; regenerate it (and fixtures/tiny-gfc.info.txt) when the output is
-    // meant to change: CRACKRIG_BLESS=1 cargo test --release --test simulate
+    // meant to change: CRACKRIG_BLESS=1 cargo test --release --test rig simulate::
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("tiny-gfc.mcap");
     simulate(&scenario(&[]), &path, &Options::default()).unwrap();
