@@ -14,7 +14,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 use crate::PlotError;
 use crate::SeriesStyle;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
 use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
 use crate::place::{Occupancy, Rect};
@@ -57,9 +57,7 @@ pub struct BodeChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn bode_chart(path: &Path, chart: &BodeChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {

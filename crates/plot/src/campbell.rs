@@ -9,7 +9,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
 use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
 use crate::panel::{Frame, PixelMap};
 use crate::place::{Occupancy, Rect};
@@ -43,9 +43,7 @@ pub struct CampbellChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn campbell_chart(path: &Path, chart: &CampbellChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(path, chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(path, chart))
 }
 
 struct Prepared<'c> {

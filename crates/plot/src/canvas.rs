@@ -70,7 +70,18 @@ fn paint<DB: DrawingBackend>(
     root.present().map_err(|e| e.to_string())
 }
 
-pub(crate) fn render(path: &Path, format: Format, figure: &impl Figure) -> Result<(), PlotError> {
+/// Write the figure that `prepare` makes from a chart's data to `path`. The
+/// extension is checked first, so that a wrong one is reported whatever the
+/// data, and nothing is written for data that cannot be drawn.
+pub(crate) fn write<F: Figure>(
+    path: &Path,
+    prepare: impl FnOnce() -> Result<F, PlotError>,
+) -> Result<(), PlotError> {
+    let format = Format::from_path(path)?;
+    render(path, format, &prepare()?)
+}
+
+fn render(path: &Path, format: Format, figure: &impl Figure) -> Result<(), PlotError> {
     let fail = |e: String| draw_error(path, e);
     register_fonts().map_err(fail)?;
     match format {

@@ -11,7 +11,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::Axis;
-use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
 use crate::colourbar::{ColourBar, Fill};
 use crate::panel::{Panel, PixelMap, title, title_height, y_area};
 use crate::place::Rect;
@@ -38,9 +38,7 @@ pub struct CascadeChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn cascade_chart(path: &Path, chart: &CascadeChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(path, chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(path, chart))
 }
 
 /// Colour steps per decade.

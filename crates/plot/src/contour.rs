@@ -10,7 +10,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent, format_fixed, format_sci, nice_step};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, write};
 use crate::colourbar::{ColourBar, Fill};
 use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
 use crate::panel::{Frame, PixelMap};
@@ -90,9 +90,7 @@ const LOG_RANGE: f64 = 1e-6;
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn contour_chart(path: &Path, chart: &ContourChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(path, chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(path, chart))
 }
 
 /// One unbroken isoline in data coordinates.

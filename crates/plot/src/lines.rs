@@ -9,7 +9,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, legend_candidates};
 use crate::panel::{Frame, PixelMap};
 use crate::place::{Occupancy, Rect};
@@ -50,9 +50,7 @@ pub struct LineChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn line_chart(path: &Path, chart: &LineChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {

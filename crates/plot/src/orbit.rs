@@ -11,7 +11,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape};
 use crate::panel::{Panel, PixelMap, polyline, title, title_height, y_area};
 use crate::place::Rect;
@@ -37,9 +37,7 @@ pub struct OrbitChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn orbit_chart(path: &Path, chart: &OrbitChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {

@@ -13,7 +13,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{format_fixed, nice_step};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape};
 use crate::panel::{polyline, title, title_height};
 use crate::place::{Occupancy, Rect};
@@ -40,9 +40,7 @@ pub struct PolarChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn polar_chart(path: &Path, chart: &PolarChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {

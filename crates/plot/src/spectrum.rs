@@ -10,7 +10,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::Shape;
 use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
 use crate::place::{Occupancy, Rect};
@@ -44,9 +44,7 @@ pub struct SpectrumChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn spectrum_chart(path: &Path, chart: &SpectrumChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {
