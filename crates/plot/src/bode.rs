@@ -16,7 +16,7 @@ use crate::SeriesStyle;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
-use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
+use crate::panel::{Heading, Panel, PixelMap, polyline, thin, y_area};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
 
@@ -244,13 +244,11 @@ impl Figure for Prepared<'_> {
         let h = root.dim_in_pixel().1;
         let entries = self.entries();
         let (lw, lh) = canvas.legend_size(&entries);
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
-        let head = title_h + note_h;
+        let head = heading.height(canvas);
         let y_area = y_area(canvas, &self.amp).max(y_area(canvas, &self.phase));
         let split = head + 0.58 * (h as f64 - head);
         let (top, bottom) = root.split_vertically(split.round() as i32);
@@ -267,7 +265,6 @@ impl Figure for Prepared<'_> {
                 y_area,
                 margin_top: head,
                 margin_right,
-                margin_bottom: 0.0,
             };
             let lower = Panel {
                 x_desc: &self.chart.x_label,
@@ -278,7 +275,6 @@ impl Figure for Prepared<'_> {
                 y_area,
                 margin_top: u(10.0),
                 margin_right,
-                margin_bottom: 0.0,
             };
             (upper, lower)
         };
@@ -311,26 +307,7 @@ impl Figure for Prepared<'_> {
         lower.decorate(&mut chart, true)?;
         drop(chart);
 
-        title(canvas, &self.chart.title, &amap.area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            // Centred over the plot area if it fits there, else over the figure.
-            let tw = canvas.text_size(&self.chart.note, NOTE_PX).0;
-            let cx = (amap.area.x0 + amap.area.x1) / 2.0;
-            let cx = if cx - tw / 2.0 >= u(8.0)
-                && cx + tw / 2.0 <= root.dim_in_pixel().0 as f64 - u(8.0)
-            {
-                cx
-            } else {
-                root.dim_in_pixel().0 as f64 / 2.0
-            };
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &amap.area)?;
 
         // Reference lines through both panels, labelled in the top one.
         let mut labels = Occupancy::default();

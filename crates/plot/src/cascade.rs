@@ -13,9 +13,9 @@ use crate::PlotError;
 use crate::axis::Axis;
 use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
 use crate::colourbar::{ColourBar, Fill};
-use crate::panel::{Panel, PixelMap, title, title_height, y_area};
+use crate::panel::{Heading, Panel, PixelMap};
 use crate::place::Rect;
-use crate::theme::{GREY, NO_VALUE, NOTE_PX, TICK_PX, stroke, u, viridis};
+use crate::theme::{NO_VALUE, NOTE_PX, TICK_PX, stroke, u, viridis};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CascadeChart {
@@ -159,11 +159,9 @@ impl<'c> Prepared<'c> {
 
 impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
         let mark_h = if self.chart.marks.is_empty() {
             0.0
@@ -173,31 +171,21 @@ impl Figure for Prepared<'_> {
         let bar_text = self.z_ticks.max_label_width(canvas);
         let margin_right = ColourBar::margin(canvas, BAR_GAP, bar_text, &self.chart.z_label);
         let p = Panel {
-            x_desc: &self.chart.x_label,
-            y_desc: &self.chart.y_label,
-            x: &self.x,
-            y: &self.y,
-            x_labels: true,
-            y_area: y_area(canvas, &self.y),
-            margin_top: title_h + note_h + mark_h,
+            margin_top: heading.height(canvas) + mark_h,
             margin_right,
-            margin_bottom: 0.0,
+            ..Panel::new(
+                canvas,
+                &self.chart.x_label,
+                &self.chart.y_label,
+                &self.x,
+                &self.y,
+            )
         };
         let mut chart = p.build(canvas.root)?;
         let map = PixelMap::of(&chart);
         p.decorate(&mut chart, false)?;
         drop(chart);
-        title(canvas, &self.chart.title, &map.area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            let cx = (map.area.x0 + map.area.x1) / 2.0;
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &map.area)?;
 
         // The cells, one rectangle per run of equal colour.
         let area = map.area;

@@ -7,15 +7,14 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape};
-use crate::panel::{Panel, PixelMap, polyline, title, title_height, y_area};
+use crate::panel::{Heading, Panel, PixelMap, polyline};
 use crate::place::Rect;
-use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
+use crate::theme::{GREY, LINE_W, series_colour, stroke, u, ui};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct OrbitChart {
@@ -85,6 +84,23 @@ impl<'c> Prepared<'c> {
         (x, y)
     }
 
+    /// The panel on axes `x`, `y`, with the legend beside it (the plot area
+    /// is square-ish, so there is room).
+    fn panel<'p, DB: DrawingBackend>(
+        &'p self,
+        canvas: &Canvas<'_, DB>,
+        x: &'p Axis,
+        y: &'p Axis,
+        margin_top: f64,
+        margin_right: f64,
+    ) -> Panel<'p> {
+        Panel {
+            margin_top,
+            margin_right,
+            ..Panel::new(canvas, &self.chart.x_label, &self.chart.y_label, x, y)
+        }
+    }
+
     fn entries(&self) -> Vec<LegendEntry> {
         let mut e = vec![LegendEntry {
             label: self.chart.path_label.clone(),
@@ -145,59 +161,26 @@ impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
         let entries = self.entries();
         let (lw, lh) = canvas.legend_size(&entries);
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
-        // The legend goes beside the square-ish plot area.
-        let margin_right = lw + u(30.0);
-        // Two passes: the tick labels set the plot area, which sets the axes.
+        let (margin_top, margin_right) = (heading.height(canvas), lw + u(30.0));
+        // A few passes: the tick labels set the plot area, which sets the axes.
         let (mut x, mut y) = self.axes(1.0, 1.0);
         for _ in 0..3 {
-            let p = Panel {
-                x_desc: &self.chart.x_label,
-                y_desc: &self.chart.y_label,
-                x: &x,
-                y: &y,
-                x_labels: true,
-                y_area: y_area(canvas, &y),
-                margin_top: title_h + note_h,
-                margin_right,
-                margin_bottom: 0.0,
-            };
+            let p = self.panel(canvas, &x, &y, margin_top, margin_right);
             let chart = p.build(canvas.root)?;
             let map = PixelMap::of(&chart);
             drop(chart);
             (x, y) = self.axes(map.area.x1 - map.area.x0, map.area.y1 - map.area.y0);
         }
-        let p = Panel {
-            x_desc: &self.chart.x_label,
-            y_desc: &self.chart.y_label,
-            x: &x,
-            y: &y,
-            x_labels: true,
-            y_area: y_area(canvas, &y),
-            margin_top: title_h + note_h,
-            margin_right,
-            margin_bottom: 0.0,
-        };
+        let p = self.panel(canvas, &x, &y, margin_top, margin_right);
         let mut chart = p.build(canvas.root)?;
         let map = PixelMap::of(&chart);
         p.decorate(&mut chart, true)?;
         drop(chart);
-        title(canvas, &self.chart.title, &map.area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            let cx = (map.area.x0 + map.area.x1) / 2.0;
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &map.area)?;
         // Cross-hairs through the origin when it is in view.
         let origin = map.px((0.0, 0.0));
         if map.area.contains(origin) {

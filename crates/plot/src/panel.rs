@@ -1,8 +1,9 @@
 //! Panels: the framed plot area of a chart with its axes, tick labels and
 //! grid, alone under a title ([`Frame`]) or stacked above another panel
 //! sharing its x axis (tick labels hidden, y label areas of equal width so
-//! the plot areas line up); the float pixel map of a panel; and polylines
-//! clipped to the plot area and thinned to what the canvas can show.
+//! the plot areas line up); the title and note line over them
+//! ([`Heading`]); the float pixel map of a panel; and polylines clipped to
+//! the plot area and thinned to what the canvas can show.
 
 use std::ops::Range;
 
@@ -13,7 +14,9 @@ use plotters::style::text_anchor::{HPos, VPos};
 use crate::axis::{Axis, Coord};
 use crate::canvas::{Canvas, DrawResult, Format};
 use crate::place::Rect;
-use crate::theme::{AXIS_PX, DASH, GRID_MAJOR, GRID_MINOR, TICK_PX, TITLE_PX, font, stroke, u, ui};
+use crate::theme::{
+    AXIS_PX, DASH, GREY, GRID_MAJOR, GRID_MINOR, NOTE_PX, TICK_PX, TITLE_PX, font, stroke, u, ui,
+};
 
 /// Canvas width of the y label area for ticks `y`: the widest tick label,
 /// the axis description and gaps.
@@ -40,13 +43,33 @@ pub(crate) struct Panel<'t> {
     pub x_labels: bool,
     /// Width of the y label area [canvas px].
     pub y_area: f64,
-    /// Extra canvas pixels kept free around the plot area.
+    /// Extra canvas pixels kept free above and right of the plot area.
     pub margin_top: f64,
     pub margin_right: f64,
-    pub margin_bottom: f64,
 }
 
-impl Panel<'_> {
+impl<'t> Panel<'t> {
+    /// A panel with labels on both axes and no extra margins; the charts
+    /// set what differs.
+    pub(crate) fn new<DB: DrawingBackend>(
+        canvas: &Canvas<'_, DB>,
+        x_desc: &'t str,
+        y_desc: &'t str,
+        x: &'t Axis,
+        y: &'t Axis,
+    ) -> Panel<'t> {
+        Panel {
+            x_desc,
+            y_desc,
+            x,
+            y,
+            x_labels: true,
+            y_area: y_area(canvas, y),
+            margin_top: 0.0,
+            margin_right: 0.0,
+        }
+    }
+
     pub(crate) fn build<'a, DB: DrawingBackend>(
         &self,
         area: &'a DrawingArea<DB, Shift>,
@@ -59,7 +82,7 @@ impl Panel<'_> {
         ChartBuilder::on(area)
             .margin_left(ui(12.0))
             .margin_right((u(28.0).max(self.margin_right)).round() as i32)
-            .margin_bottom((u(8.0) + self.margin_bottom).round() as i32)
+            .margin_bottom(ui(8.0))
             .margin_top((u(8.0) + self.margin_top).round() as i32)
             .x_label_area_size(x_area)
             .y_label_area_size(self.y_area.ceil() as i32)
@@ -114,6 +137,55 @@ pub(crate) fn title<DB: DrawingBackend>(
     canvas.label(text, (cx, top + u(10.0)), TITLE_PX, HPos::Center, VPos::Top)
 }
 
+/// A title with a grey note line under it (conventions, data source), for
+/// the charts that place their panels themselves.
+pub(crate) struct Heading<'t> {
+    pub title: &'t str,
+    /// May be empty.
+    pub note: &'t str,
+}
+
+impl Heading<'_> {
+    /// Canvas height of the title and the note.
+    pub(crate) fn height<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> f64 {
+        let note_h = if self.note.is_empty() {
+            0.0
+        } else {
+            canvas.text_size(self.note, NOTE_PX).1 + u(6.0)
+        };
+        title_height(canvas, self.title) + note_h
+    }
+
+    /// Both centred over the plot area `area`.
+    pub(crate) fn draw<DB: DrawingBackend>(
+        &self,
+        canvas: &Canvas<'_, DB>,
+        area: &Rect,
+    ) -> DrawResult<DB> {
+        title(canvas, self.title, area, 0.0)?;
+        if self.note.is_empty() {
+            return Ok(());
+        }
+        // A note wider than the room beside a narrow plot area is centred
+        // over the figure instead, rather than cut off at its edge.
+        let w = canvas.root.dim_in_pixel().0 as f64;
+        let tw = canvas.text_size(self.note, NOTE_PX).0;
+        let cx = (area.x0 + area.x1) / 2.0;
+        let cx = if cx - tw / 2.0 >= u(8.0) && cx + tw / 2.0 <= w - u(8.0) {
+            cx
+        } else {
+            w / 2.0
+        };
+        canvas.text(
+            self.note,
+            (cx, title_height(canvas, self.title) + u(2.0)),
+            canvas
+                .text_style(NOTE_PX, HPos::Center, VPos::Top)
+                .color(&GREY),
+        )
+    }
+}
+
 /// Layout of a chart of one panel under a title.
 pub(crate) struct Frame<'t> {
     pub title: &'t str,
@@ -135,15 +207,9 @@ impl Frame<'_> {
             title_height(canvas, self.title)
         };
         Panel {
-            x_desc: self.x_desc,
-            y_desc: self.y_desc,
-            x: self.x,
-            y: self.y,
-            x_labels: true,
-            y_area: y_area(canvas, self.y),
             margin_top: title_h + self.margin_top,
             margin_right: self.margin_right,
-            margin_bottom: 0.0,
+            ..Panel::new(canvas, self.x_desc, self.y_desc, self.x, self.y)
         }
     }
 

@@ -12,7 +12,7 @@ use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::Shape;
-use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
+use crate::panel::{Heading, Panel, PixelMap, polyline, thin};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{GREY, NOTE_PX, series_colour, stroke, u};
 
@@ -103,22 +103,19 @@ impl<'c> Prepared<'c> {
 
 impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
         let p = Panel {
-            x_desc: &self.chart.x_label,
-            y_desc: &self.chart.y_label,
-            x: &self.x,
-            y: &self.y,
-            x_labels: true,
-            y_area: y_area(canvas, &self.y),
-            margin_top: title_h + note_h,
-            margin_right: 0.0,
-            margin_bottom: 0.0,
+            margin_top: heading.height(canvas),
+            ..Panel::new(
+                canvas,
+                &self.chart.x_label,
+                &self.chart.y_label,
+                &self.x,
+                &self.y,
+            )
         };
         let mut chart = p.build(canvas.root)?;
         let map = PixelMap::of(&chart);
@@ -136,17 +133,7 @@ impl Figure for Prepared<'_> {
         }
         p.decorate(&mut chart, true)?;
         drop(chart);
-        title(canvas, &self.chart.title, &area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            let cx = (area.x0 + area.x1) / 2.0;
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &area)?;
         let px: Vec<(f64, f64)> = self.pts.iter().map(|q| map.px(*q)).collect();
         let px = thin(&px);
         polyline(canvas, &px, &area, series_colour(0), 1.2, false)?;
