@@ -15,7 +15,7 @@ use crate::PlotError;
 use crate::SeriesStyle;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
-use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
+use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Heading, Panel, PixelMap, polyline, thin, y_area};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
@@ -287,15 +287,11 @@ impl Figure for Prepared<'_> {
             let px: Vec<_> = run.iter().map(|p| map.px(*p)).collect();
             occ.add_path(&thin(&px), 1.0);
         }
-        let cands = legend_candidates(&map.area, lw, lh);
-        let inside = match occ.best(&cands, &map.area, u(4.0)) {
-            Some((i, c)) if c < 0.5 => Some(cands[i]),
-            _ => None,
-        };
+        let inside = inside_spot(&occ, &map.area, lw, lh);
         let margin_right = if inside.is_some() || entries.is_empty() {
             0.0
         } else {
-            lw + u(24.0)
+            margin_beside(lw)
         };
         let (upper, lower) = layout(margin_right);
         let mut chart = upper.build(&top)?;
@@ -359,7 +355,7 @@ impl Figure for Prepared<'_> {
         self.draw_series(canvas, &amap, &self.amp_runs)?;
         self.draw_series(canvas, &pmap, &self.phase_runs)?;
         if !entries.is_empty() {
-            let r = inside.unwrap_or(Rect::at(amap.area.x1 + u(14.0), amap.area.y0, lw, lh));
+            let r = inside.unwrap_or_else(|| beside(&amap.area, lw, lh));
             canvas.legend(&entries, &r)?;
         }
         canvas.frame(&amap.area)?;

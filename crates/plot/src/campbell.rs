@@ -10,7 +10,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
-use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
+use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Frame, PixelMap};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
@@ -194,15 +194,11 @@ impl Figure for Prepared<'_> {
         let chart = self.frame(0.0).build(canvas)?;
         let map = PixelMap::of(&chart);
         drop(chart);
-        let cands = legend_candidates(&map.area, lw, lh);
-        let inside = match self.occupancy(&map).best(&cands, &map.area, u(4.0)) {
-            Some((i, c)) if c < 0.5 => Some(cands[i]),
-            _ => None,
-        };
+        let inside = inside_spot(&self.occupancy(&map), &map.area, lw, lh);
         let margin_right = if inside.is_some() || entries.is_empty() {
             0.0
         } else {
-            lw + u(24.0)
+            margin_beside(lw)
         };
 
         let frame = self.frame(margin_right);
@@ -210,7 +206,7 @@ impl Figure for Prepared<'_> {
         let map = PixelMap::of(&chart);
         frame.decorate(canvas, &mut chart, &map, true)?;
         drop(chart);
-        let legend = inside.unwrap_or(Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh));
+        let legend = inside.unwrap_or_else(|| beside(&map.area, lw, lh));
 
         let mut occ = self.occupancy(&map);
         if inside.is_some() {

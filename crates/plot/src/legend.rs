@@ -1,7 +1,8 @@
 //! Legends: the marker shapes and line samples an entry shows, the legend
-//! box drawn from its entries, and where a legend may go in the plot area
+//! box drawn from its entries, and where a legend may go: in the plot area
 //! (plotters' own series label positions, tried in matplotlib's "best"
-//! order and chosen by what they cover).
+//! order and chosen by what they cover) or, where it would hide data,
+//! beside it.
 
 use plotters::chart::SeriesLabelPosition;
 use plotters::element::DashedPathElement;
@@ -9,7 +10,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::canvas::{Canvas, DrawResult};
-use crate::place::Rect;
+use crate::place::{Occupancy, Rect};
 use crate::theme::{DASH, GREY, LEGEND_PX, LINE_W, POINT_SIZE, stroke, u, ui};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -174,10 +175,32 @@ pub(crate) fn legend_box(position: SeriesLabelPosition, area: &Rect, w: f64, h: 
 }
 
 /// Legend boxes at the corners and edge midpoints of the plot area, in
-/// matplotlib's "best" order, for [`Occupancy::best`](crate::place::Occupancy::best) to choose from.
+/// matplotlib's "best" order, for [`Occupancy::best`] to choose from.
 pub(crate) fn legend_candidates(area: &Rect, w: f64, h: f64) -> Vec<Rect> {
     BEST_ORDER
         .into_iter()
         .map(|p| legend_box(p, area, w, h))
         .collect()
+}
+
+/// The first legend position, in matplotlib's "best" order, at which a `w` x
+/// `h` legend inside `area` covers (nearly) none of `occ`; `None` where it
+/// would hide data everywhere, and so goes beside the plot instead.
+pub(crate) fn inside_spot(occ: &Occupancy, area: &Rect, w: f64, h: f64) -> Option<Rect> {
+    let cands = legend_candidates(area, w, h);
+    match occ.best(&cands, area, u(4.0)) {
+        Some((i, cost)) if cost < 0.5 => Some(cands[i]),
+        _ => None,
+    }
+}
+
+/// Canvas pixels to keep free right of the plot area for a legend `w` wide
+/// beside it.
+pub(crate) fn margin_beside(w: f64) -> f64 {
+    w + u(24.0)
+}
+
+/// A `w` x `h` legend box beside the plot area `area`, level with its top.
+pub(crate) fn beside(area: &Rect, w: f64, h: f64) -> Rect {
+    Rect::at(area.x1 + u(14.0), area.y0, w, h)
 }

@@ -10,7 +10,7 @@ use plotters::style::text_anchor::{HPos, VPos};
 use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
-use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, legend_candidates};
+use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Frame, PixelMap};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, POINT_SIZE, series_colour, stroke, u};
@@ -195,9 +195,8 @@ impl Figure for Prepared<'_> {
         let map = PixelMap::of(&chart);
         frame.decorate(canvas, &mut chart, &map, true)?;
         drop(chart);
-        let legend = (!entries.is_empty()).then(|| {
-            legend.unwrap_or_else(|| Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh))
-        });
+        let legend =
+            (!entries.is_empty()).then(|| legend.unwrap_or_else(|| beside(&map.area, lw, lh)));
 
         let mut labels = Occupancy::default();
         if let Some(r) = legend {
@@ -269,18 +268,15 @@ impl Prepared<'_> {
             let map = PixelMap::of(&chart);
             drop(chart);
             let occ = self.occupancy(&map, &y, 0.004);
-            let cands = legend_candidates(&map.area, lw, lh);
-            if let Some((i, cost)) = occ.best(&cands, &map.area, u(4.0)) {
-                if cost < 0.5 {
-                    return Ok((y, 0.0, Some(cands[i])));
-                }
+            if let Some(r) = inside_spot(&occ, &map.area, lw, lh) {
+                return Ok((y, 0.0, Some(r)));
             }
             if attempt == 0 && !self.chart.log_y {
                 let h = (map.area.y1 - map.area.y0).max(1.0);
                 y = headroom(&self.y, (lh + u(20.0)) / h);
             }
         }
-        Ok((self.y.clone(), lw + u(24.0), None))
+        Ok((self.y.clone(), margin_beside(lw), None))
     }
 
     /// Data pixels; reference lines weigh `ref_weight` each sample, since a

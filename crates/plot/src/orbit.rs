@@ -11,9 +11,8 @@ use plotters::prelude::*;
 use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
-use crate::legend::{Glyph, LegendEntry, Shape};
+use crate::legend::{Glyph, LegendEntry, Shape, beside};
 use crate::panel::{Heading, Panel, PixelMap, polyline};
-use crate::place::Rect;
 use crate::theme::{GREY, LINE_W, series_colour, stroke, u, ui};
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -241,8 +240,7 @@ impl Figure for Prepared<'_> {
                 canvas.marker(p, Shape::Circle, KEY_COLOUR, 5.0)?;
             }
         }
-        let r = Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh);
-        canvas.legend(&entries, &r)?;
+        canvas.legend(&entries, &beside(&map.area, lw, lh))?;
         canvas.frame(&map.area)
     }
 }
