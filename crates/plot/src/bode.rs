@@ -172,31 +172,9 @@ impl<'c> Prepared<'c> {
             .series
             .iter()
             .filter(|s| !s.label.is_empty())
-            .map(|s| {
-                let colour = colour_of(s);
-                let glyph = match s.style {
-                    SeriesStyle::Solid => Glyph::Line {
-                        colour,
-                        dashed: false,
-                    },
-                    SeriesStyle::Dashed => Glyph::Line {
-                        colour,
-                        dashed: true,
-                    },
-                    SeriesStyle::Points => Glyph::Marker {
-                        shape: Shape::Circle,
-                        colour,
-                        size: 3.0,
-                    },
-                    SeriesStyle::LinePoints => Glyph::LineMarker {
-                        colour,
-                        shape: Shape::Circle,
-                    },
-                };
-                LegendEntry {
-                    label: s.label.clone(),
-                    glyph,
-                }
+            .map(|s| LegendEntry {
+                label: s.label.clone(),
+                glyph: Glyph::of_series(s.style, colour_of(s), Shape::Circle, 3.0),
             })
             .collect()
     }

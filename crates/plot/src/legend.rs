@@ -9,6 +9,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
+use crate::SeriesStyle;
 use crate::canvas::{Canvas, DrawResult};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{DASH, GREY, LEGEND_PX, LINE_W, POINT_SIZE, stroke, u, ui};
@@ -46,6 +47,34 @@ pub(crate) enum Glyph {
         shape: Shape,
     },
     Patch(RGBColor),
+}
+
+impl Glyph {
+    /// The sample of a series drawn in `style`; `shape` and `size` are those
+    /// of its point markers.
+    pub(crate) fn of_series(
+        style: SeriesStyle,
+        colour: RGBColor,
+        shape: Shape,
+        size: f64,
+    ) -> Glyph {
+        match style {
+            SeriesStyle::Solid => Glyph::Line {
+                colour,
+                dashed: false,
+            },
+            SeriesStyle::Dashed => Glyph::Line {
+                colour,
+                dashed: true,
+            },
+            SeriesStyle::Points => Glyph::Marker {
+                shape,
+                colour,
+                size,
+            },
+            SeriesStyle::LinePoints => Glyph::LineMarker { colour, shape },
+        }
+    }
 }
 
 #[derive(Clone, Debug)]

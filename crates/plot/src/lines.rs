@@ -150,30 +150,9 @@ impl<'c> Prepared<'c> {
             .filter(|(_, s)| !s.label.is_empty())
             .map(|(i, s)| LegendEntry {
                 label: s.label.clone(),
-                glyph: glyph(i, s.style),
+                glyph: Glyph::of_series(s.style, series_colour(i), point_shape(i), POINT_SIZE),
             })
             .collect()
-    }
-}
-
-fn glyph(i: usize, st: SeriesStyle) -> Glyph {
-    let colour = series_colour(i);
-    let shape = point_shape(i);
-    match st {
-        SeriesStyle::Solid => Glyph::Line {
-            colour,
-            dashed: false,
-        },
-        SeriesStyle::Dashed => Glyph::Line {
-            colour,
-            dashed: true,
-        },
-        SeriesStyle::Points => Glyph::Marker {
-            shape,
-            colour,
-            size: POINT_SIZE,
-        },
-        SeriesStyle::LinePoints => Glyph::LineMarker { colour, shape },
     }
 }
 
