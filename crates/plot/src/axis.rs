@@ -168,13 +168,25 @@ impl Axis {
     }
 
     fn linear_with(lo: f64, hi: f64, step: f64) -> Axis {
+        let mag = lo.abs().max(hi.abs());
+        let sci = !(1e-2..1e5).contains(&mag) || step < 1e-3;
+        Self::linear_ticks(lo, hi, step, minor_step(step), sci)
+    }
+
+    /// An angle axis over `lo..hi` degrees, labelled every 90 degrees with
+    /// minor ticks every 30.
+    pub(crate) fn degrees(lo: f64, hi: f64) -> Axis {
+        Self::linear_ticks(lo, hi, 90.0, 30.0, false)
+    }
+
+    /// Major ticks every `step`, minor ones every `minor` where there is no
+    /// major tick.
+    fn linear_ticks(lo: f64, hi: f64, step: f64, minor: f64, sci: bool) -> Axis {
         let major = multiples(lo, hi, step);
-        let minor = multiples(lo, hi, minor_step(step))
+        let minor = multiples(lo, hi, minor)
             .into_iter()
             .filter(|v| major.iter().all(|m| (m - v).abs() > step * 1e-6))
             .collect();
-        let mag = lo.abs().max(hi.abs());
-        let sci = !(1e-2..1e5).contains(&mag) || step < 1e-3;
         Axis {
             lo,
             hi,
@@ -183,25 +195,6 @@ impl Axis {
             minor,
             step,
             sci,
-        }
-    }
-
-    /// An angle axis over `lo..hi` degrees, labelled every 90 degrees with
-    /// minor ticks every 30.
-    pub(crate) fn degrees(lo: f64, hi: f64) -> Axis {
-        let major = multiples(lo, hi, 90.0);
-        let minor = multiples(lo, hi, 30.0)
-            .into_iter()
-            .filter(|v| major.iter().all(|m| (m - v).abs() > 1e-6))
-            .collect();
-        Axis {
-            lo,
-            hi,
-            log: false,
-            major,
-            minor,
-            step: 90.0,
-            sci: false,
         }
     }
 
