@@ -14,7 +14,7 @@ use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, write};
 use crate::colourbar::{ColourBar, Fill};
 use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
 use crate::panel::{Frame, PixelMap};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, resample};
 use crate::theme::{AXIS_PX, NO_VALUE, NOTE_PX, TICK_PX, light_viridis, stroke, u};
 
 /// What a marker stands for; each kind has its own shape.
@@ -632,21 +632,7 @@ struct PixLine {
 
 impl PixLine {
     fn new(level: usize, raw: Vec<(f64, f64)>) -> PixLine {
-        let step = u(2.0);
-        let mut pts = Vec::with_capacity(raw.len() * 2);
-        for w in raw.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let n = ((b.0 - a.0).hypot(b.1 - a.1) / step)
-                .ceil()
-                .clamp(1.0, 4000.0) as usize;
-            for k in 0..n {
-                let t = k as f64 / n as f64;
-                pts.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
-            }
-        }
-        if let Some(&p) = raw.last() {
-            pts.push(p);
-        }
+        let pts = resample(&raw, u(2.0));
         let mut s = Vec::with_capacity(pts.len());
         let mut acc = 0.0;
         for (i, p) in pts.iter().enumerate() {
@@ -1136,6 +1122,14 @@ mod tests {
         assert!(auto_levels(3.0, 3.0, false).is_empty());
     }
 
+    /// Total length of vertical isolines.
+    fn vertical_length(lines: &[Isoline]) -> f64 {
+        lines
+            .iter()
+            .flat_map(|l| l.pts.windows(2).map(|w| (w[1].1 - w[0].1).abs()))
+            .sum()
+    }
+
     #[test]
     fn isolines_skip_border_and_nan() {
         // z = x on a 5x4 grid with a NaN node: the level 1.5 line is x = 1.5.
@@ -1151,28 +1145,12 @@ mod tests {
                 assert!((0.0..=3.0).contains(&p.1));
             }
         }
-        let total: f64 = lines
-            .iter()
-            .map(|l| {
-                l.pts
-                    .windows(2)
-                    .map(|w| (w[1].1 - w[0].1).abs())
-                    .sum::<f64>()
-            })
-            .sum();
+        let total = vertical_length(&lines);
         assert!((total - 3.0).abs() < 1e-9, "length {total}");
         // A gap next to the line removes the cells that touch it.
         z[3 * 5 + 2] = f64::NAN;
         let lines = isolines(&xs, &ys, &z, &[1.5]).unwrap();
-        let total: f64 = lines
-            .iter()
-            .map(|l| {
-                l.pts
-                    .windows(2)
-                    .map(|w| (w[1].1 - w[0].1).abs())
-                    .sum::<f64>()
-            })
-            .sum();
+        let total = vertical_length(&lines);
         assert!((total - 2.0).abs() < 1e-9, "length {total}");
     }
 

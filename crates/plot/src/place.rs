@@ -78,6 +78,27 @@ impl Rect {
     }
 }
 
+/// The points of a polyline with more put in along each segment, at most
+/// `step` apart (and at most 4000 a segment), so that what looks at points
+/// sees a long straight segment along its length, not only at its ends.
+pub(crate) fn resample(pts: &[(f64, f64)], step: f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(pts.len() * 2);
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let n = ((b.0 - a.0).hypot(b.1 - a.1) / step)
+            .ceil()
+            .clamp(1.0, 4000.0) as usize;
+        for k in 0..n {
+            let t = k as f64 / n as f64;
+            out.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+        }
+    }
+    if let Some(&p) = pts.last() {
+        out.push(p);
+    }
+    out
+}
+
 /// Canvas pixels already covered by data or text, to keep new text off them.
 #[derive(Default)]
 pub(crate) struct Occupancy {
@@ -88,21 +109,11 @@ pub(crate) struct Occupancy {
 impl Occupancy {
     /// A polyline, sampled every few pixels so that long straight segments count.
     pub(crate) fn add_path(&mut self, pts: &[(f64, f64)], weight: f64) {
-        let step = u(3.0);
-        for w in pts.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let n = ((b.0 - a.0).hypot(b.1 - a.1) / step)
-                .ceil()
-                .clamp(1.0, 4000.0) as usize;
-            for k in 0..n {
-                let t = k as f64 / n as f64;
-                self.points
-                    .push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), weight));
-            }
-        }
-        if let Some(&p) = pts.last() {
-            self.points.push((p.0, p.1, weight));
-        }
+        self.points.extend(
+            resample(pts, u(3.0))
+                .into_iter()
+                .map(|(x, y)| (x, y, weight)),
+        );
     }
 
     pub(crate) fn add_box(&mut self, r: Rect) {
