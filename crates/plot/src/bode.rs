@@ -9,7 +9,6 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::SeriesStyle;
@@ -17,7 +16,7 @@ use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Heading, Panel, PixelMap, polyline, thin, y_area};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
 
 /// One order's curve: (speed [Hz], amplitude, phase [deg]) per point.
@@ -313,20 +312,12 @@ impl Figure for Prepared<'_> {
                 cands.push(Rect::at(x + gap, y, tw, th));
                 cands.push(Rect::at(x - gap - tw, y, tw, th));
             }
-            let pick = cands
-                .iter()
-                .filter(|r| r.within(&area))
-                .map(|r| (r, occ.cost(&r.inflate(u(2.0))) + labels.cost(r)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((r, _)) = pick {
-                labels.add_box(*r);
-                canvas.text(
-                    text,
-                    (r.x0, r.centre().1),
-                    canvas
-                        .text_style(NOTE_PX, HPos::Left, VPos::Center)
-                        .color(&GREY),
-                )?;
+            let pick = cheapest(&cands, &area, |r| {
+                occ.cost(&r.inflate(u(2.0))) + labels.cost(r)
+            });
+            if let Some((i, _)) = pick {
+                labels.add_box(cands[i]);
+                canvas.note(text, &cands[i], &GREY)?;
             }
         }
 

@@ -13,7 +13,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use crate::PlotError;
 use crate::legend::Shape;
 use crate::place::Rect;
-use crate::theme::{SCALE, SIZE, font, register_fonts, stroke, u, ui};
+use crate::theme::{NOTE_PX, SCALE, SIZE, font, register_fonts, stroke, u, ui};
 
 const CANVAS: (u32, u32) = (SIZE.0 * SCALE as u32, SIZE.1 * SCALE as u32);
 
@@ -182,6 +182,17 @@ impl<DB: DrawingBackend> Canvas<'_, DB> {
         v: VPos,
     ) -> DrawResult<DB> {
         self.text(text, at, self.text_style(px, h, v))
+    }
+
+    /// A note in the box the layout chose for it: from its left edge,
+    /// centred on its height.
+    pub(crate) fn note(&self, text: &str, r: &Rect, colour: &'static RGBColor) -> DrawResult<DB> {
+        self.text(
+            text,
+            (r.x0, r.centre().1),
+            self.text_style(NOTE_PX, HPos::Left, VPos::Center)
+                .color(colour),
+        )
     }
 
     /// A marker centred on a canvas position; `size` in figure pixels.

@@ -5,14 +5,13 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Frame, PixelMap};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, POINT_SIZE, series_colour, stroke, u};
 
 /// How a series is drawn.
@@ -346,26 +345,13 @@ fn place<DB: DrawingBackend>(
     labels: &mut Occupancy,
     text: &str,
 ) -> DrawResult<DB> {
-    let best = cands
-        .iter()
-        .filter(|r| r.within(area))
-        .map(|r| {
-            let probe = r.inflate(u(2.0));
-            (r, data.cost(&probe) + labels.cost(&probe))
-        })
-        .fold(None, |acc: Option<(&Rect, f64)>, (r, c)| match acc {
-            Some((_, b)) if b <= c => acc,
-            _ => Some((r, c)),
-        });
-    if let Some((r, _)) = best {
-        labels.add_box(*r);
-        canvas.text(
-            text,
-            (r.x0, r.centre().1),
-            canvas
-                .text_style(NOTE_PX, HPos::Left, VPos::Center)
-                .color(&GREY),
-        )?;
+    let best = cheapest(cands, area, |r| {
+        let probe = r.inflate(u(2.0));
+        data.cost(&probe) + labels.cost(&probe)
+    });
+    if let Some((i, _)) = best {
+        labels.add_box(cands[i]);
+        canvas.note(text, &cands[i], &GREY)?;
     }
     Ok(())
 }

@@ -131,18 +131,28 @@ impl Occupancy {
         pts + 1000.0 * boxes
     }
 
-    /// The cheapest candidate inside `area`, earlier ones winning ties.
+    /// The candidate inside `area` that covers least, with `pad` of air.
     pub(crate) fn best(&self, candidates: &[Rect], area: &Rect, pad: f64) -> Option<(usize, f64)> {
-        candidates
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.within(area))
-            .map(|(i, r)| (i, self.cost(&r.inflate(pad))))
-            .fold(None, |acc: Option<(usize, f64)>, (i, c)| match acc {
-                Some((_, best)) if best <= c => acc,
-                _ => Some((i, c)),
-            })
+        cheapest(candidates, area, |r| self.cost(&r.inflate(pad)))
     }
+}
+
+/// The index and cost of the cheapest of `candidates` inside `area`; earlier
+/// ones win ties, so candidates are listed in order of preference.
+pub(crate) fn cheapest(
+    candidates: &[Rect],
+    area: &Rect,
+    cost: impl Fn(&Rect) -> f64,
+) -> Option<(usize, f64)> {
+    candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.within(area))
+        .map(|(i, r)| (i, cost(r)))
+        .fold(None, |acc: Option<(usize, f64)>, (i, c)| match acc {
+            Some((_, best)) if best <= c => acc,
+            _ => Some((i, c)),
+        })
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use crate::axis::{format_fixed, nice_step};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape};
 use crate::panel::{polyline, title, title_height};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{GREY, LINE_W, NOTE_PX, TICK_PX, series_colour, stroke, u};
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -216,31 +216,20 @@ impl Figure for Prepared<'_> {
             if taken.cost(&dot) > 0.0 {
                 continue;
             }
-            let best = cands
-                .iter()
-                .filter(|r| r.within(&plot_box.inflate(pad)))
-                .map(|r| {
-                    (
-                        r,
-                        taken.cost(&r.inflate(u(3.0))) + occ.cost(&r.inflate(u(1.0))),
-                    )
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((r, c)) = best
+            let best = cheapest(&cands, &plot_box.inflate(pad), |r| {
+                taken.cost(&r.inflate(u(3.0))) + occ.cost(&r.inflate(u(1.0)))
+            });
+            if let Some((i, c)) = best
                 && c < 1000.0
             {
-                taken.add_box(*r);
+                taken.add_box(cands[i]);
                 taken.add_box(dot);
-                marked.push((p, text, *r));
+                marked.push((p, text, cands[i]));
             }
         }
         for (p, text, r) in &marked {
             canvas.marker(*p, Shape::Circle, BLACK, 3.0)?;
-            canvas.text(
-                text,
-                (r.x0, r.centre().1),
-                canvas.text_style(NOTE_PX, HPos::Left, VPos::Center),
-            )?;
+            canvas.note(text, r, &BLACK)?;
         }
         if let Some(p) = peak {
             canvas.marker(p, Shape::Diamond, RGBColor(214, 39, 40), 6.0)?;

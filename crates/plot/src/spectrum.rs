@@ -13,7 +13,7 @@ use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::Shape;
 use crate::panel::{Heading, Panel, PixelMap, polyline, thin};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{GREY, NOTE_PX, series_colour, stroke, u};
 
 /// A labelled point on the spectrum.
@@ -199,29 +199,25 @@ impl Figure for Prepared<'_> {
                     },
                 )
             };
-            let best = cands
-                .iter()
-                .filter(|r| r.within(&inner))
-                .map(|r| {
-                    let c = r.centre();
-                    let dist = (c.0 - p.0).hypot(c.1 - p.1) / u(1.0);
-                    let crossings = leaders
+            let best = cheapest(&cands, &inner, |r| {
+                let c = r.centre();
+                let dist = (c.0 - p.0).hypot(c.1 - p.1) / u(1.0);
+                let crossings = leaders
+                    .iter()
+                    .filter(|l| crosses(**l, (foot(r), p)))
+                    .count()
+                    + boxes
                         .iter()
-                        .filter(|l| crosses(**l, (foot(r), p)))
-                        .count()
-                        + boxes
-                            .iter()
-                            .filter(|b| b.inflate(u(2.0)).clip(foot(r), p).is_some())
-                            .count();
-                    let crossings = crossings as f64;
-                    let cost = occ.cost(&r.inflate(u(2.0)))
-                        + taken.cost(&r.inflate(u(3.0)))
-                        + 0.02 * dist
-                        + 400.0 * crossings;
-                    (r, cost)
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((r, _)) = best {
+                        .filter(|b| b.inflate(u(2.0)).clip(foot(r), p).is_some())
+                        .count();
+                let crossings = crossings as f64;
+                occ.cost(&r.inflate(u(2.0)))
+                    + taken.cost(&r.inflate(u(3.0)))
+                    + 0.02 * dist
+                    + 400.0 * crossings
+            });
+            if let Some((i, _)) = best {
+                let r = &cands[i];
                 taken.add_box(*r);
                 boxes.push(*r);
                 // A leader from the label to the mark when they are apart.
@@ -236,11 +232,7 @@ impl Figure for Prepared<'_> {
                     [(bg.x0 as i32, bg.y0 as i32), (bg.x1 as i32, bg.y1 as i32)],
                     WHITE.mix(0.85).filled(),
                 ))?;
-                canvas.text(
-                    &m.label,
-                    (r.x0, r.centre().1),
-                    canvas.text_style(NOTE_PX, HPos::Left, VPos::Center),
-                )?;
+                canvas.note(&m.label, r, &BLACK)?;
             }
         }
         canvas.frame(&area)
