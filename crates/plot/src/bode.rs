@@ -15,7 +15,7 @@ use crate::SeriesStyle;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
-use crate::panel::{Heading, Panel, PixelMap, polyline, thin, y_area};
+use crate::panel::{Heading, Panel, PixelMap, polyline, runs, thin, y_area};
 use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
 
@@ -69,31 +69,10 @@ struct Prepared<'c> {
     phase_runs: Vec<Vec<Vec<(f64, f64)>>>,
 }
 
-fn runs(points: impl Iterator<Item = Option<(f64, f64)>>, wrap: bool) -> Vec<Vec<(f64, f64)>> {
-    let mut out = vec![Vec::new()];
-    for p in points {
-        match p {
-            Some(p) => {
-                let cur = out.last_mut().expect("never empty");
-                if wrap
-                    && cur
-                        .last()
-                        .is_some_and(|q: &(f64, f64)| (p.1 - q.1).abs() > 180.0)
-                {
-                    out.push(vec![p]);
-                } else {
-                    cur.push(p);
-                }
-            }
-            None => {
-                if !out.last().expect("never empty").is_empty() {
-                    out.push(Vec::new());
-                }
-            }
-        }
-    }
-    out.retain(|r| !r.is_empty());
-    out
+/// Whether the phase wraps round between neighbouring points (0..360):
+/// joining them would draw a line across the whole panel.
+fn wraps(a: (f64, f64), b: (f64, f64)) -> bool {
+    (b.1 - a.1).abs() > 180.0
 }
 
 impl<'c> Prepared<'c> {
@@ -139,7 +118,7 @@ impl<'c> Prepared<'c> {
                         };
                         Some((p.0, a?)).filter(|q| q.0.is_finite())
                     }),
-                    false,
+                    |_, _| false,
                 )
             })
             .collect();
@@ -152,7 +131,7 @@ impl<'c> Prepared<'c> {
                         (p.0.is_finite() && p.2.is_finite() && ok(p.1))
                             .then(|| (p.0, p.2.rem_euclid(360.0)))
                     }),
-                    true,
+                    wraps,
                 )
             })
             .collect();
@@ -415,7 +394,7 @@ mod tests {
             None,
             Some((3.0, 5.0)),
         ];
-        let r = runs(pts.into_iter(), true);
+        let r = runs(pts, wraps);
         assert_eq!(r.iter().map(Vec::len).collect::<Vec<_>>(), vec![2, 1, 1]);
         assert!(matches!(
             bode_chart(Path::new("/tmp/x.png"), &BodeChart::default()),

@@ -11,7 +11,7 @@ use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
 use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
-use crate::panel::{Frame, PixelMap};
+use crate::panel::{Frame, PixelMap, runs};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
 
@@ -73,16 +73,11 @@ impl<'c> Prepared<'c> {
             .branches
             .iter()
             .map(|b| {
-                let mut runs = vec![Vec::new()];
-                for (&n, &f) in chart.speeds_hz.iter().zip(&b.freqs_hz) {
-                    if n.is_finite() && f.is_finite() {
-                        runs.last_mut().unwrap().push((n, f));
-                    } else if !runs.last().unwrap().is_empty() {
-                        runs.push(Vec::new());
-                    }
-                }
-                runs.retain(|r| !r.is_empty());
-                runs
+                let pts = chart.speeds_hz.iter().zip(&b.freqs_hz);
+                runs(
+                    pts.map(|(&n, &f)| (n.is_finite() && f.is_finite()).then_some((n, f))),
+                    |_, _| false,
+                )
             })
             .collect();
         let pts = || runs.iter().flatten().flatten();

@@ -10,7 +10,7 @@ use crate::PlotError;
 use crate::axis::{Axis, extent};
 use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, beside, inside_spot, margin_beside};
-use crate::panel::{Frame, PixelMap};
+use crate::panel::{Frame, PixelMap, runs};
 use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, POINT_SIZE, series_colour, stroke, u};
 
@@ -116,19 +116,11 @@ impl<'c> Prepared<'c> {
             .series
             .iter()
             .map(|s| {
-                let mut runs = vec![Vec::new()];
-                for &(px, py) in &s.points {
-                    match (x.to_plot(px), y.to_plot(py)) {
-                        (Some(a), Some(b)) => runs.last_mut().unwrap().push((a, b)),
-                        _ => {
-                            if !runs.last().unwrap().is_empty() {
-                                runs.push(Vec::new());
-                            }
-                        }
-                    }
-                }
-                runs.retain(|r| !r.is_empty());
-                runs
+                let pts = s.points.iter();
+                runs(
+                    pts.map(|&(px, py)| Some((x.to_plot(px)?, y.to_plot(py)?))),
+                    |_, _| false,
+                )
             })
             .collect();
         Ok(Prepared {

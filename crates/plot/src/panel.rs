@@ -2,8 +2,9 @@
 //! grid, alone under a title ([`Frame`]) or stacked above another panel
 //! sharing its x axis (tick labels hidden, y label areas of equal width so
 //! the plot areas line up); the title and note line over them
-//! ([`Heading`]); the float pixel map of a panel; and polylines clipped to
-//! the plot area and thinned to what the canvas can show.
+//! ([`Heading`]); the float pixel map of a panel; and polylines split into
+//! unbroken runs, clipped to the plot area and thinned to what the canvas
+//! can show.
 
 use std::ops::Range;
 
@@ -284,6 +285,26 @@ impl PixelMap {
             self.loy + (q.1 - self.y0) / self.sy,
         )
     }
+}
+
+/// The unbroken runs of a line: a missing point (`None`) breaks it, and so
+/// does a step between neighbours `a`, `b` for which `jump(a, b)` holds.
+pub(crate) fn runs(
+    points: impl IntoIterator<Item = Option<(f64, f64)>>,
+    jump: impl Fn((f64, f64), (f64, f64)) -> bool,
+) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for p in points {
+        let cur = out.last_mut().expect("never empty");
+        match p {
+            Some(p) if cur.last().is_some_and(|&q| jump(q, p)) => out.push(vec![p]),
+            Some(p) => cur.push(p),
+            None if !cur.is_empty() => out.push(Vec::new()),
+            None => {}
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
 }
 
 /// The parts of a polyline (canvas px) inside `area`.
