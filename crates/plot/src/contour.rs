@@ -1003,7 +1003,7 @@ fn cut(pts: &[(f64, f64)], gaps: &[Rect]) -> Vec<Vec<(f64, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{Pixels, assert_figure, distance, temp_dir};
 
     fn grid() -> (Vec<f64>, Vec<f64>) {
         let loc: Vec<f64> = (0..=100).map(|i| i as f64).collect();
@@ -1198,5 +1198,62 @@ mod tests {
         let flat_path = dir.path().join("flat.png");
         contour_chart(&flat_path, &flat).unwrap();
         assert!(flat_path.exists());
+    }
+
+    #[test]
+    fn fill_colour_follows_the_value() {
+        // z = x + y on an 11 x 7 grid, no isolines (the only level is below
+        // the data) and no markers, so that the fill shows everywhere.
+        let x: Vec<f64> = (0..=10).map(f64::from).collect();
+        let y: Vec<f64> = (0..=6).map(f64::from).collect();
+        let z = y
+            .iter()
+            .flat_map(|&b| x.iter().map(move |&a| a + b))
+            .collect();
+        let chart = ContourChart {
+            title: "z = x + y".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            z_label: "z".into(),
+            x,
+            y,
+            z,
+            levels: vec![-1.0],
+            ..Default::default()
+        };
+        let dir = temp_dir("contour-fill");
+        let path = dir.path().join("fill.png");
+        contour_chart(&path, &chart).unwrap();
+        let img = Pixels::read(&path);
+        let frame = img.frame();
+        // The axes are exactly the grid's extent.
+        let at = |i: usize, j: usize| {
+            let px = frame.column(i as f64, 0.0, 10.0).round() as usize;
+            let py = frame.row(j as f64, 0.0, 6.0).round() as usize;
+            img.at(px, py)
+        };
+        // Viridis grows greener from its dark purple to its yellow end, and
+        // washing it out towards white keeps that order.
+        // Nodes off the frame lines, which would darken them.
+        for j in 1..5 {
+            for i in 1..9 {
+                let (a, b) = (at(i, j), at(i + 1, j));
+                assert!(b[1] > a[1], "({i}, {j}) {a:?} -> {b:?}");
+                let up = at(i, j + 1);
+                assert!(up[1] > a[1], "({i}, {j}) {a:?} -> up {up:?}");
+                // Equal values, equal colours.
+                let d = distance(b, RGBColor(up[0], up[1], up[2]));
+                assert!(d <= 4.0, "({i}, {j}): {b:?} vs {up:?}");
+            }
+        }
+        let (low, high) = (at(1, 1), at(9, 5));
+        assert!(
+            low[2] > low[0] && low[2] > low[1],
+            "low end not purple: {low:?}"
+        );
+        assert!(
+            high[0] > high[2] && high[1] > high[2],
+            "high end not yellow: {high:?}"
+        );
     }
 }

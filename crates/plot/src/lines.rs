@@ -351,7 +351,8 @@ fn place<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{Pixels, assert_figure, svg_polylines, temp_dir};
+    use crate::theme::SCALE;
 
     /// First bending frequency falling with crack depth, as in paper Fig. 6.
     fn fig6() -> LineChart {
@@ -558,5 +559,92 @@ mod tests {
             line_chart(&bad, &chart),
             Err(PlotError::Draw { .. })
         ));
+    }
+
+    /// Two horizontal series at known heights over x = 0..10, without labels
+    /// so that no legend sample shares their colours.
+    fn levels() -> LineChart {
+        let flat = |y: f64| Series {
+            points: (0..=10).map(|x| (x as f64, y)).collect(),
+            ..Default::default()
+        };
+        LineChart {
+            title: "Two levels".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![flat(3.0), flat(10.0)],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn horizontal_series_sit_in_the_rows_the_axis_maps_them_to() {
+        let dir = temp_dir("lines-pixels");
+        let path = dir.path().join("levels.png");
+        let chart = levels();
+        line_chart(&path, &chart).unwrap();
+        let img = Pixels::read(&path);
+        let frame = img.frame();
+        assert!(frame.right - frame.left > 500.0 && frame.bottom - frame.top > 400.0);
+        let y = Prepared::new(&chart).unwrap().y;
+        let rows: Vec<f64> = chart
+            .series
+            .iter()
+            .map(|s| frame.row(s.points[0].1, y.lo, y.hi))
+            .collect();
+        assert!(rows[0] - rows[1] > 200.0, "{rows:?}");
+        for (i, want) in rows.into_iter().enumerate() {
+            let px = img.find(series_colour(i), 60.0);
+            assert!(px.len() > 500, "series {i}: {} pixels", px.len());
+            for &(x, y) in &px {
+                assert!(
+                    (y as f64 - want).abs() <= 2.5,
+                    "series {i}: pixel ({x}, {y}) far from row {want:.1}"
+                );
+            }
+            let mean = px.iter().map(|p| p.1 as f64).sum::<f64>() / px.len() as f64;
+            assert!(
+                (mean - want).abs() <= 1.0,
+                "series {i}: row {mean:.2}, want {want:.2}"
+            );
+            // x = 0..10 is the whole tight x axis: frame to frame.
+            let x0 = px.iter().map(|p| p.0).min().unwrap() as f64;
+            let x1 = px.iter().map(|p| p.0).max().unwrap() as f64;
+            assert!(
+                x0 <= frame.left + 3.0 && x1 >= frame.right - 3.0,
+                "{x0} {x1} {frame:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn svg_holds_the_same_polyline_as_the_png() {
+        let dir = temp_dir("lines-svg");
+        let chart = levels();
+        let png_path = dir.path().join("levels.png");
+        let svg_path = dir.path().join("levels.svg");
+        line_chart(&png_path, &chart).unwrap();
+        line_chart(&svg_path, &chart).unwrap();
+        let img = Pixels::read(&png_path);
+        let frame = img.frame();
+        let svg = std::fs::read_to_string(&svg_path).unwrap();
+        for (i, s) in chart.series.iter().enumerate() {
+            let lines = svg_polylines(&svg, series_colour(i));
+            assert_eq!(lines.len(), 1, "series {i}: {lines:?}");
+            let line = &lines[0];
+            assert_eq!(line.len(), s.points.len());
+            // Canvas units are SCALE figure pixels.
+            let rows: Vec<f64> = line.iter().map(|p| p.1 / SCALE).collect();
+            assert!(rows.iter().all(|&r| r == rows[0]), "not level: {rows:?}");
+            let px = img.find(series_colour(i), 60.0);
+            let mean = px.iter().map(|p| p.1 as f64).sum::<f64>() / px.len() as f64;
+            assert!(
+                (rows[0] - mean).abs() <= 1.0,
+                "SVG row {} PNG row {mean}",
+                rows[0]
+            );
+            let (x0, x1) = (line[0].0 / SCALE, line[line.len() - 1].0 / SCALE);
+            assert!((x0 - frame.left).abs() <= 2.0 && (x1 - frame.right).abs() <= 2.0);
+        }
     }
 }

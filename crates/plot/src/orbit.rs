@@ -248,7 +248,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{Pixels, assert_figure, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {
@@ -290,5 +290,79 @@ mod tests {
             orbit_chart(&dir.path().join("e.png"), &OrbitChart::default()),
             Err(PlotError::Empty(_))
         ));
+    }
+
+    #[test]
+    fn a_circle_is_drawn_round_about_the_centre() {
+        let path: Vec<(f64, f64)> = (0..=360)
+            .map(|d| {
+                let t = (d as f64).to_radians();
+                (2.0 * t.cos(), 2.0 * t.sin())
+            })
+            .collect();
+        let chart = OrbitChart {
+            title: "A circle".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            path,
+            path_label: "circle".into(),
+            ..Default::default()
+        };
+        let dir = temp_dir("orbit-circle");
+        let file = dir.path().join("circle.png");
+        orbit_chart(&file, &chart).unwrap();
+        let img = Pixels::read(&file);
+        let frame = img.frame();
+        // The data are centred on the origin, and so are the axes.
+        let c = (
+            (frame.left + frame.right) / 2.0,
+            (frame.top + frame.bottom) / 2.0,
+        );
+        let dist = |p: (usize, usize)| (p.0 as f64 - c.0).hypot(p.1 as f64 - c.1);
+        let px: Vec<(usize, usize)> = img
+            .find(series_colour(0), 60.0)
+            .into_iter()
+            .filter(|&p| frame.contains(p))
+            .collect();
+        let mut ds: Vec<f64> = px.iter().map(|&p| dist(p)).collect();
+        ds.sort_by(f64::total_cmp);
+        let r = ds[ds.len() / 2];
+        let half_side = 0.5 * (frame.right - frame.left).min(frame.bottom - frame.top);
+        assert!(r > 0.8 * half_side && r < 0.95 * half_side, "{r} {frame:?}");
+        // Arrowheads stick out near the extremes of the path (of its first
+        // quarter, a degree or two short of them); leave them out.
+        let arrows = [(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)].map(|d| (c.0 + d.0, c.1 + d.1));
+        let ring: Vec<(usize, usize)> = px
+            .into_iter()
+            .filter(|&p| {
+                arrows
+                    .iter()
+                    .all(|a| (p.0 as f64 - a.0).hypot(p.1 as f64 - a.1) > 24.0)
+            })
+            .collect();
+        for &p in &ring {
+            assert!(
+                (dist(p) - r).abs() <= 2.0,
+                "pixel {p:?} at {:.1}, radius {r:.1}",
+                dist(p)
+            );
+        }
+        // All the way round: every 30 degrees has its pixels.
+        let mut sectors = [0usize; 12];
+        for &p in &ring {
+            let a = (c.1 - p.1 as f64)
+                .atan2(p.0 as f64 - c.0)
+                .to_degrees()
+                .rem_euclid(360.0);
+            sectors[(a / 30.0) as usize % 12] += 1;
+        }
+        assert!(sectors.iter().all(|&n| n > 20), "{sectors:?}");
+        // The ring's own middle is the frame's: equal scales, no offset.
+        let mid = |f: fn(&(usize, usize)) -> usize| {
+            let lo = ring.iter().map(f).min().unwrap() as f64;
+            let hi = ring.iter().map(f).max().unwrap() as f64;
+            (lo + hi) / 2.0
+        };
+        assert!((mid(|p| p.0) - c.0).abs() <= 1.5 && (mid(|p| p.1) - c.1).abs() <= 1.5);
     }
 }
