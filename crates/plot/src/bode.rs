@@ -314,7 +314,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{FoundFrame, Pixels, assert_figure, temp_dir};
 
     /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
     /// without phase.
@@ -400,5 +400,60 @@ mod tests {
             bode_chart(Path::new("/tmp/x.png"), &BodeChart::default()),
             Err(PlotError::Empty(_))
         ));
+    }
+
+    #[test]
+    fn phase_line_breaks_where_it_wraps() {
+        // Phase 4.5 degrees a hertz wraps from 360 to 0 at 80 Hz.
+        let chart = BodeChart {
+            x_label: "speed [Hz]".into(),
+            amplitude_label: "amplitude".into(),
+            phase_label: "phase [deg]".into(),
+            series: vec![BodeSeries {
+                points: (0..=1000)
+                    .map(|k| {
+                        let f = 0.1 * k as f64;
+                        (f, 1.0 + 0.01 * f, (4.5 * f).rem_euclid(360.0))
+                    })
+                    .collect(),
+                colour: Some(0),
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let dir = temp_dir("bode-wrap");
+        let path = dir.path().join("wrap.png");
+        bode_chart(&path, &chart).unwrap();
+        let img = Pixels::read(&path);
+        // Amplitude panel above, phase panel below: four long rows.
+        let (rows, cols) = img.dark_lines(2);
+        assert_eq!(rows.len(), 4, "{rows:?}");
+        let phase = FoundFrame {
+            left: cols[0],
+            top: rows[2],
+            right: cols[1],
+            bottom: rows[3],
+        };
+        let x = Prepared::new(&chart).unwrap().x;
+        let wrap = phase.column(80.0, x.lo, x.hi);
+        let (top, bottom) = (phase.row(360.0, 0.0, 360.0), phase.row(0.0, 0.0, 360.0));
+        let near: Vec<(usize, usize)> = img
+            .find(series_colour(0), 60.0)
+            .into_iter()
+            .filter(|&p| phase.contains(p) && (p.0 as f64 - wrap).abs() <= 3.0)
+            .collect();
+        let (mut high, mut low) = (0, 0);
+        for &(x, y) in &near {
+            let y = y as f64;
+            assert!(
+                y - top <= 6.0 || bottom - y <= 6.0,
+                "pixel ({x}, {y}) joins 360 to 0 across the panel"
+            );
+            if y - top <= 6.0 { high += 1 } else { low += 1 }
+        }
+        assert!(
+            high > 0 && low > 0,
+            "line missing at the wrap: {high} {low}"
+        );
     }
 }

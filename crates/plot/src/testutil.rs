@@ -129,15 +129,7 @@ impl Pixels {
     /// but not the lighter greys of grids, cross-hairs and legend frames.
     /// Columns stop at the second line: a colour bar's frame comes after.
     pub(crate) fn frame(&self) -> FoundFrame {
-        let dark = |x: usize, y: usize| self.at(x, y).iter().all(|&c| c < 150);
-        let rows: Vec<usize> = (0..self.h)
-            .map(|y| (0..self.w).filter(|&x| dark(x, y)).count())
-            .collect();
-        let cols: Vec<usize> = (0..self.w)
-            .map(|x| (0..self.h).filter(|&y| dark(x, y)).count())
-            .collect();
-        let rows = lines(&rows, 2 * self.w / 5);
-        let cols = lines(&cols, 2 * self.h / 5);
+        let (rows, cols) = self.dark_lines(2);
         assert!(
             rows.len() >= 2 && cols.len() >= 2,
             "no frame: {rows:?} {cols:?}"
@@ -148,6 +140,22 @@ impl Pixels {
             right: cols[1],
             bottom: rows[rows.len() - 1],
         }
+    }
+
+    /// Centres of the rows and of the columns that are dark over more than
+    /// `fifths` fifths of the figure: frame lines, in order.
+    pub(crate) fn dark_lines(&self, fifths: usize) -> (Vec<f64>, Vec<f64>) {
+        let dark = |x: usize, y: usize| self.at(x, y).iter().all(|&c| c < 150);
+        let rows: Vec<usize> = (0..self.h)
+            .map(|y| (0..self.w).filter(|&x| dark(x, y)).count())
+            .collect();
+        let cols: Vec<usize> = (0..self.w)
+            .map(|x| (0..self.h).filter(|&y| dark(x, y)).count())
+            .collect();
+        (
+            lines(&rows, fifths * self.w / 5),
+            lines(&cols, fifths * self.h / 5),
+        )
     }
 }
 
