@@ -314,7 +314,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{FoundFrame, Pixels, assert_figure, temp_dir};
+    use crate::testutil::{FoundFrame, Pixels, assert_writes, temp_dir};
 
     /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
     /// without phase.
@@ -373,11 +373,7 @@ mod tests {
     #[test]
     fn renders_png_and_svg() {
         let dir = temp_dir("bode");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("bode.{ext}"));
-            bode_chart(&path, &chart()).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "bode", |p| bode_chart(p, &chart()));
         let mut one = chart();
         one.series.truncate(1);
         one.series[0].points.truncate(1);

@@ -363,7 +363,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     /// Gyroscopic overhung disc: each mode splits into a rising forward and a
     /// falling backward branch, f = sqrt(f0² + (g n/2)²) ± g n/2. The first
@@ -409,11 +409,7 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("campbell");
         let chart = overhung();
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("campbell.{ext}"));
-            campbell_chart(&path, &chart).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "campbell", |p| campbell_chart(p, &chart));
         // Uppercase extensions are still PNG.
         campbell_chart(&dir.path().join("CAMPBELL.PNG"), &chart).unwrap();
     }

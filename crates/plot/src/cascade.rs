@@ -292,7 +292,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     pub(crate) fn chart() -> CascadeChart {
         let columns: Vec<f64> = (0..=1000).map(|c| -5.0 + 0.01 * c as f64).collect();
@@ -326,12 +326,9 @@ mod tests {
     #[test]
     fn renders_png_and_svg() {
         let dir = temp_dir("cascade");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("cascade.{ext}"));
-            cascade_chart(&path, &chart()).unwrap();
-            assert_figure(&path);
+        for path in assert_writes(dir.path(), "cascade", |p| cascade_chart(p, &chart())) {
             let size = std::fs::metadata(&path).unwrap().len();
-            assert!(size < 3_000_000, "{ext}: {size} bytes");
+            assert!(size < 3_000_000, "{}: {size} bytes", path.display());
         }
         let mut bad = chart();
         bad.rows[3].1.pop();

@@ -1003,7 +1003,7 @@ fn cut(pts: &[(f64, f64)], gaps: &[Rect]) -> Vec<Vec<(f64, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Pixels, assert_figure, distance, temp_dir};
+    use crate::testutil::{Pixels, assert_writes, distance, temp_dir};
 
     fn grid() -> (Vec<f64>, Vec<f64>) {
         let loc: Vec<f64> = (0..=100).map(|i| i as f64).collect();
@@ -1089,11 +1089,9 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("contour");
         for (name, chart) in [("freq", frequency_map()), ("amp", amplitude_map())] {
-            for ext in ["png", "svg"] {
-                let path = dir.path().join(format!("contour_{name}.{ext}"));
-                contour_chart(&path, &chart).unwrap();
-                assert_figure(&path);
-            }
+            assert_writes(dir.path(), &format!("contour_{name}"), |p| {
+                contour_chart(p, &chart)
+            });
         }
     }
 

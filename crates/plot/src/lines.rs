@@ -351,7 +351,7 @@ fn place<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Pixels, assert_figure, svg_polylines, temp_dir};
+    use crate::testutil::{Pixels, assert_writes, svg_polylines, temp_dir};
     use crate::theme::SCALE;
 
     /// First bending frequency falling with crack depth, as in paper Fig. 6.
@@ -459,11 +459,9 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("lines");
         for (name, chart) in [("fig6", fig6()), ("bode", bode()), ("small", small())] {
-            for ext in ["png", "svg"] {
-                let path = dir.path().join(format!("lines_{name}.{ext}"));
-                line_chart(&path, &chart).unwrap();
-                assert_figure(&path);
-            }
+            assert_writes(dir.path(), &format!("lines_{name}"), |p| {
+                line_chart(p, &chart)
+            });
         }
     }
 

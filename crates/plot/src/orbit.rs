@@ -248,7 +248,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Pixels, assert_figure, temp_dir};
+    use crate::testutil::{Pixels, assert_writes, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {
@@ -277,11 +277,7 @@ mod tests {
             keyphasor_label: "keyphasor".into(),
         };
         let dir = temp_dir("orbit");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("orbit.{ext}"));
-            orbit_chart(&path, &chart).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "orbit", |p| orbit_chart(p, &chart));
         let p = Prepared::new(&chart).unwrap();
         let (x, y) = p.axes(1200.0, 1000.0);
         let (sx, sy) = (1200.0 / (x.hi - x.lo), 1000.0 / (y.hi - y.lo));

@@ -299,7 +299,7 @@ fn ring_label(v: f64, step: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     fn chart() -> PolarChart {
         // A single-mode resonance: a circle through the origin.
@@ -330,11 +330,7 @@ mod tests {
     #[test]
     fn renders_png_and_svg() {
         let dir = temp_dir("polar");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("polar.{ext}"));
-            polar_chart(&path, &chart()).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "polar", |p| polar_chart(p, &chart()));
         assert!(matches!(
             polar_chart(&dir.path().join("e.png"), &PolarChart::default()),
             Err(PlotError::Empty(_))

@@ -252,7 +252,7 @@ fn crosses(a: ((f64, f64), (f64, f64)), b: ((f64, f64), (f64, f64))) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {
@@ -296,11 +296,7 @@ mod tests {
             halves: Some(("← backward whirl".into(), "forward whirl →".into())),
         };
         let dir = temp_dir("spectrum");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("spectrum.{ext}"));
-            spectrum_chart(&path, &chart).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "spectrum", |p| spectrum_chart(p, &chart));
         assert!(matches!(
             spectrum_chart(&dir.path().join("e.png"), &SpectrumChart::default()),
             Err(PlotError::Empty(_))

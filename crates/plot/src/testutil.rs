@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use plotters::style::RGBColor;
 use tempfile::TempDir;
 
+use crate::PlotError;
 use crate::theme::SIZE;
 
 /// A fresh directory per call, so parallel tests never share files;
@@ -21,7 +22,7 @@ pub(crate) fn temp_dir(tag: &str) -> TempDir {
 
 /// Check a written figure; with CRACKRIG_PLOT_KEEP=DIR set, also copy it
 /// there for a person to look at.
-pub(crate) fn assert_figure(path: &Path) {
+fn assert_figure(path: &Path) {
     let bytes = std::fs::read(path).expect("figure written");
     assert!(
         bytes.len() > 5_000,
@@ -46,6 +47,21 @@ pub(crate) fn assert_figure(path: &Path) {
             let _ = std::fs::copy(path, PathBuf::from(dir).join(name));
         }
     }
+}
+
+/// Write a chart as `name.png` and `name.svg` in `dir` with `write`, and
+/// check both figures; the paths written, PNG first.
+pub(crate) fn assert_writes(
+    dir: &Path,
+    name: &str,
+    write: impl Fn(&Path) -> Result<(), PlotError>,
+) -> [PathBuf; 2] {
+    ["png", "svg"].map(|ext| {
+        let path = dir.join(format!("{name}.{ext}"));
+        write(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_figure(&path);
+        path
+    })
 }
 
 /// A PNG figure read back as RGB pixels.
