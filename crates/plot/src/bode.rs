@@ -17,7 +17,7 @@ use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Heading, Panel, PixelMap, polyline, runs, thin, y_area};
 use crate::place::{Occupancy, Rect, cheapest};
-use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
+use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, u};
 
 /// One order's curve: (speed [Hz], amplitude, phase [deg]) per point.
 /// NaN amplitude breaks the line; NaN phase leaves the point out of the
@@ -272,11 +272,7 @@ impl Figure for Prepared<'_> {
             }
             for m in [&amap, &pmap] {
                 let a = m.px((*v, 0.0)).0;
-                canvas.dashed(
-                    &[(a, m.area.y0), (a, m.area.y1)],
-                    (8.0, 5.0),
-                    GREY.stroke_width(stroke(1.0)),
-                )?;
+                canvas.reference((a, m.area.y0), (a, m.area.y1))?;
             }
             if text.is_empty() {
                 continue;
@@ -314,7 +310,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{FoundFrame, Pixels, assert_writes, temp_dir};
+    use crate::testutil::{FoundFrame, assert_writes, temp_dir, written_png};
 
     /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
     /// without phase.
@@ -417,10 +413,7 @@ mod tests {
             }],
             ..Default::default()
         };
-        let dir = temp_dir("bode-wrap");
-        let path = dir.path().join("wrap.png");
-        bode_chart(&path, &chart).unwrap();
-        let img = Pixels::read(&path);
+        let img = written_png("bode-wrap", |p| bode_chart(p, &chart));
         // Amplitude panel above, phase panel below: four long rows.
         let (rows, cols) = img.dark_lines(2);
         assert_eq!(rows.len(), 4, "{rows:?}");

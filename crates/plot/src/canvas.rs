@@ -13,7 +13,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use crate::PlotError;
 use crate::legend::Shape;
 use crate::place::Rect;
-use crate::theme::{NOTE_PX, SCALE, SIZE, font, register_fonts, stroke, u, ui};
+use crate::theme::{
+    GREY, NOTE_PX, REFERENCE_DASH, SCALE, SIZE, font, register_fonts, stroke, u, ui,
+};
 
 const CANVAS: (u32, u32) = (SIZE.0 * SCALE as u32, SIZE.1 * SCALE as u32);
 
@@ -271,6 +273,11 @@ impl<DB: DrawingBackend> Canvas<'_, DB> {
             .collect();
         self.root
             .draw(&DashedPathElement::new(ipts, ui(dash.0), ui(dash.1), style))
+    }
+
+    /// A reference line from `a` to `b`.
+    pub(crate) fn reference(&self, a: (f64, f64), b: (f64, f64)) -> DrawResult<DB> {
+        self.dashed(&[a, b], REFERENCE_DASH, GREY.stroke_width(stroke(1.0)))
     }
 
     /// The black frame around the plot area; plotters only draws the left

@@ -1003,7 +1003,7 @@ fn cut(pts: &[(f64, f64)], gaps: &[Rect]) -> Vec<Vec<(f64, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Pixels, assert_writes, distance, temp_dir};
+    use crate::testutil::{assert_writes, distance, temp_dir, written_png};
 
     fn grid() -> (Vec<f64>, Vec<f64>) {
         let loc: Vec<f64> = (0..=100).map(|i| i as f64).collect();
@@ -1219,10 +1219,7 @@ mod tests {
             levels: vec![-1.0],
             ..Default::default()
         };
-        let dir = temp_dir("contour-fill");
-        let path = dir.path().join("fill.png");
-        contour_chart(&path, &chart).unwrap();
-        let img = Pixels::read(&path);
+        let img = written_png("contour-fill", |p| contour_chart(p, &chart));
         let frame = img.frame();
         // The axes are exactly the grid's extent.
         let at = |i: usize, j: usize| {

@@ -280,14 +280,13 @@ impl Prepared<'_> {
         y: &Axis,
         labels: &mut Occupancy,
     ) -> DrawResult<DB> {
-        let dashed = GREY.stroke_width(stroke(1.0));
         let data = self.occupancy(map, y, 0.3);
         let area = map.area.inflate(-u(3.0));
         let gap = u(5.0);
         for (v, label) in &self.hlines {
             let Some(p) = y.to_plot(*v) else { continue };
             let (a, b) = (map.px((self.x.lo, p)), map.px((self.x.hi, p)));
-            canvas.dashed(&[a, b], (8.0, 5.0), dashed)?;
+            canvas.reference(a, b)?;
             if label.is_empty() {
                 continue;
             }
@@ -309,7 +308,7 @@ impl Prepared<'_> {
                 continue;
             };
             let (a, b) = (map.px((p, y.lo)), map.px((p, y.hi)));
-            canvas.dashed(&[a, b], (8.0, 5.0), dashed)?;
+            canvas.reference(a, b)?;
             if label.is_empty() {
                 continue;
             }
@@ -351,7 +350,7 @@ fn place<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Pixels, assert_writes, svg_polylines, temp_dir};
+    use crate::testutil::{Pixels, assert_writes, svg_polylines, temp_dir, written_png};
     use crate::theme::SCALE;
 
     /// First bending frequency falling with crack depth, as in paper Fig. 6.
@@ -577,11 +576,8 @@ mod tests {
 
     #[test]
     fn horizontal_series_sit_in_the_rows_the_axis_maps_them_to() {
-        let dir = temp_dir("lines-pixels");
-        let path = dir.path().join("levels.png");
         let chart = levels();
-        line_chart(&path, &chart).unwrap();
-        let img = Pixels::read(&path);
+        let img = written_png("lines-levels", |p| line_chart(p, &chart));
         let frame = img.frame();
         assert!(frame.right - frame.left > 500.0 && frame.bottom - frame.top > 400.0);
         let y = Prepared::new(&chart).unwrap().y;

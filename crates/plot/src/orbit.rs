@@ -248,7 +248,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Pixels, assert_writes, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir, written_png};
 
     #[test]
     fn renders_png_and_svg() {
@@ -304,10 +304,7 @@ mod tests {
             path_label: "circle".into(),
             ..Default::default()
         };
-        let dir = temp_dir("orbit-circle");
-        let file = dir.path().join("circle.png");
-        orbit_chart(&file, &chart).unwrap();
-        let img = Pixels::read(&file);
+        let img = written_png("orbit-circle", |p| orbit_chart(p, &chart));
         let frame = img.frame();
         // The data are centred on the origin, and so are the axes.
         let c = (

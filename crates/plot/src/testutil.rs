@@ -64,6 +64,14 @@ pub(crate) fn assert_writes(
     })
 }
 
+/// A chart written as PNG with `write`, read back.
+pub(crate) fn written_png(tag: &str, write: impl FnOnce(&Path) -> Result<(), PlotError>) -> Pixels {
+    let dir = temp_dir(tag);
+    let path = dir.path().join(format!("{tag}.png"));
+    write(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    Pixels::read(&path)
+}
+
 /// A PNG figure read back as RGB pixels.
 pub(crate) struct Pixels {
     pub w: usize,

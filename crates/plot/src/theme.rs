@@ -112,4 +112,7 @@ pub(crate) fn register_fonts() -> Result<(), String> {
 /// Width of data lines, dash and gap lengths, and marker size, in figure pixels.
 pub(crate) const LINE_W: f64 = 2.0;
 pub(crate) const DASH: (f64, f64) = (9.0, 5.0);
+/// Dash and gap of reference lines (resonances, measured values): thin and
+/// grey as well, so that they do not read as data.
+pub(crate) const REFERENCE_DASH: (f64, f64) = (8.0, 5.0);
 pub(crate) const POINT_SIZE: f64 = 4.0;
