@@ -9,16 +9,15 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::SeriesStyle;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
-use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
-use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
-use crate::place::{Occupancy, Rect};
-use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
+use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
+use crate::panel::{Heading, Panel, PixelMap, polyline, runs, thin, y_area};
+use crate::place::{Occupancy, Rect, cheapest};
+use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, u};
 
 /// One order's curve: (speed [Hz], amplitude, phase [deg]) per point.
 /// NaN amplitude breaks the line; NaN phase leaves the point out of the
@@ -57,9 +56,7 @@ pub struct BodeChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn bode_chart(path: &Path, chart: &BodeChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {
@@ -72,31 +69,10 @@ struct Prepared<'c> {
     phase_runs: Vec<Vec<Vec<(f64, f64)>>>,
 }
 
-fn runs(points: impl Iterator<Item = Option<(f64, f64)>>, wrap: bool) -> Vec<Vec<(f64, f64)>> {
-    let mut out = vec![Vec::new()];
-    for p in points {
-        match p {
-            Some(p) => {
-                let cur = out.last_mut().expect("never empty");
-                if wrap
-                    && cur
-                        .last()
-                        .is_some_and(|q: &(f64, f64)| (p.1 - q.1).abs() > 180.0)
-                {
-                    out.push(vec![p]);
-                } else {
-                    cur.push(p);
-                }
-            }
-            None => {
-                if !out.last().expect("never empty").is_empty() {
-                    out.push(Vec::new());
-                }
-            }
-        }
-    }
-    out.retain(|r| !r.is_empty());
-    out
+/// Whether the phase wraps round between neighbouring points (0..360):
+/// joining them would draw a line across the whole panel.
+fn wraps(a: (f64, f64), b: (f64, f64)) -> bool {
+    (b.1 - a.1).abs() > 180.0
 }
 
 impl<'c> Prepared<'c> {
@@ -142,7 +118,7 @@ impl<'c> Prepared<'c> {
                         };
                         Some((p.0, a?)).filter(|q| q.0.is_finite())
                     }),
-                    false,
+                    |_, _| false,
                 )
             })
             .collect();
@@ -155,7 +131,7 @@ impl<'c> Prepared<'c> {
                         (p.0.is_finite() && p.2.is_finite() && ok(p.1))
                             .then(|| (p.0, p.2.rem_euclid(360.0)))
                     }),
-                    true,
+                    wraps,
                 )
             })
             .collect();
@@ -174,31 +150,9 @@ impl<'c> Prepared<'c> {
             .series
             .iter()
             .filter(|s| !s.label.is_empty())
-            .map(|s| {
-                let colour = colour_of(s);
-                let glyph = match s.style {
-                    SeriesStyle::Solid => Glyph::Line {
-                        colour,
-                        dashed: false,
-                    },
-                    SeriesStyle::Dashed => Glyph::Line {
-                        colour,
-                        dashed: true,
-                    },
-                    SeriesStyle::Points => Glyph::Marker {
-                        shape: Shape::Circle,
-                        colour,
-                        size: 3.0,
-                    },
-                    SeriesStyle::LinePoints => Glyph::LineMarker {
-                        colour,
-                        shape: Shape::Circle,
-                    },
-                };
-                LegendEntry {
-                    label: s.label.clone(),
-                    glyph,
-                }
+            .map(|s| LegendEntry {
+                label: s.label.clone(),
+                glyph: Glyph::of_series(s.style, colour_of(s), Shape::Circle, 3.0),
             })
             .collect()
     }
@@ -246,13 +200,11 @@ impl Figure for Prepared<'_> {
         let h = root.dim_in_pixel().1;
         let entries = self.entries();
         let (lw, lh) = canvas.legend_size(&entries);
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
-        let head = title_h + note_h;
+        let head = heading.height(canvas);
         let y_area = y_area(canvas, &self.amp).max(y_area(canvas, &self.phase));
         let split = head + 0.58 * (h as f64 - head);
         let (top, bottom) = root.split_vertically(split.round() as i32);
@@ -269,7 +221,6 @@ impl Figure for Prepared<'_> {
                 y_area,
                 margin_top: head,
                 margin_right,
-                margin_bottom: 0.0,
             };
             let lower = Panel {
                 x_desc: &self.chart.x_label,
@@ -280,7 +231,6 @@ impl Figure for Prepared<'_> {
                 y_area,
                 margin_top: u(10.0),
                 margin_right,
-                margin_bottom: 0.0,
             };
             (upper, lower)
         };
@@ -293,15 +243,11 @@ impl Figure for Prepared<'_> {
             let px: Vec<_> = run.iter().map(|p| map.px(*p)).collect();
             occ.add_path(&thin(&px), 1.0);
         }
-        let cands = legend_candidates(&map.area, lw, lh);
-        let inside = match occ.best(&cands, &map.area, u(4.0)) {
-            Some((i, c)) if c < 0.5 => Some(cands[i]),
-            _ => None,
-        };
+        let inside = inside_spot(&occ, &map.area, lw, lh);
         let margin_right = if inside.is_some() || entries.is_empty() {
             0.0
         } else {
-            lw + u(24.0)
+            margin_beside(lw)
         };
         let (upper, lower) = layout(margin_right);
         let mut chart = upper.build(&top)?;
@@ -313,26 +259,7 @@ impl Figure for Prepared<'_> {
         lower.decorate(&mut chart, true)?;
         drop(chart);
 
-        title(canvas, &self.chart.title, &amap.area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            // Centred over the plot area if it fits there, else over the figure.
-            let tw = canvas.text_size(&self.chart.note, NOTE_PX).0;
-            let cx = (amap.area.x0 + amap.area.x1) / 2.0;
-            let cx = if cx - tw / 2.0 >= u(8.0)
-                && cx + tw / 2.0 <= root.dim_in_pixel().0 as f64 - u(8.0)
-            {
-                cx
-            } else {
-                root.dim_in_pixel().0 as f64 / 2.0
-            };
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &amap.area)?;
 
         // Reference lines through both panels, labelled in the top one.
         let mut labels = Occupancy::default();
@@ -345,11 +272,7 @@ impl Figure for Prepared<'_> {
             }
             for m in [&amap, &pmap] {
                 let a = m.px((*v, 0.0)).0;
-                canvas.dashed(
-                    &[(a, m.area.y0), (a, m.area.y1)],
-                    (8.0, 5.0),
-                    GREY.stroke_width(stroke(1.0)),
-                )?;
+                canvas.reference((a, m.area.y0), (a, m.area.y1))?;
             }
             if text.is_empty() {
                 continue;
@@ -364,27 +287,19 @@ impl Figure for Prepared<'_> {
                 cands.push(Rect::at(x + gap, y, tw, th));
                 cands.push(Rect::at(x - gap - tw, y, tw, th));
             }
-            let pick = cands
-                .iter()
-                .filter(|r| r.within(&area))
-                .map(|r| (r, occ.cost(&r.inflate(u(2.0))) + labels.cost(r)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((r, _)) = pick {
-                labels.add_box(*r);
-                canvas.text(
-                    text,
-                    (r.x0, r.centre().1),
-                    canvas
-                        .text_style(NOTE_PX, HPos::Left, VPos::Center)
-                        .color(&GREY),
-                )?;
+            let pick = cheapest(&cands, &area, |r| {
+                occ.cost(&r.inflate(u(2.0))) + labels.cost(r)
+            });
+            if let Some((i, _)) = pick {
+                labels.add_box(cands[i]);
+                canvas.note(text, &cands[i], &GREY)?;
             }
         }
 
         self.draw_series(canvas, &amap, &self.amp_runs)?;
         self.draw_series(canvas, &pmap, &self.phase_runs)?;
         if !entries.is_empty() {
-            let r = inside.unwrap_or(Rect::at(amap.area.x1 + u(14.0), amap.area.y0, lw, lh));
+            let r = inside.unwrap_or_else(|| beside(&amap.area, lw, lh));
             canvas.legend(&entries, &r)?;
         }
         canvas.frame(&amap.area)?;
@@ -395,7 +310,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{FoundFrame, assert_writes, temp_dir, written_png};
 
     /// A 2X resonance at 54 Hz on a run-up, 1X far below, a backward part
     /// without phase.
@@ -454,11 +369,7 @@ mod tests {
     #[test]
     fn renders_png_and_svg() {
         let dir = temp_dir("bode");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("bode.{ext}"));
-            bode_chart(&path, &chart()).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "bode", |p| bode_chart(p, &chart()));
         let mut one = chart();
         one.series.truncate(1);
         one.series[0].points.truncate(1);
@@ -475,11 +386,63 @@ mod tests {
             None,
             Some((3.0, 5.0)),
         ];
-        let r = runs(pts.into_iter(), true);
+        let r = runs(pts, wraps);
         assert_eq!(r.iter().map(Vec::len).collect::<Vec<_>>(), vec![2, 1, 1]);
         assert!(matches!(
             bode_chart(Path::new("/tmp/x.png"), &BodeChart::default()),
             Err(PlotError::Empty(_))
         ));
+    }
+
+    #[test]
+    fn phase_line_breaks_where_it_wraps() {
+        // Phase 4.5 degrees a hertz wraps from 360 to 0 at 80 Hz.
+        let chart = BodeChart {
+            x_label: "speed [Hz]".into(),
+            amplitude_label: "amplitude".into(),
+            phase_label: "phase [deg]".into(),
+            series: vec![BodeSeries {
+                points: (0..=1000)
+                    .map(|k| {
+                        let f = 0.1 * k as f64;
+                        (f, 1.0 + 0.01 * f, (4.5 * f).rem_euclid(360.0))
+                    })
+                    .collect(),
+                colour: Some(0),
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let img = written_png("bode-wrap", |p| bode_chart(p, &chart));
+        // Amplitude panel above, phase panel below: four long rows.
+        let (rows, cols) = img.dark_lines(2);
+        assert_eq!(rows.len(), 4, "{rows:?}");
+        let phase = FoundFrame {
+            left: cols[0],
+            top: rows[2],
+            right: cols[1],
+            bottom: rows[3],
+        };
+        let x = Prepared::new(&chart).unwrap().x;
+        let wrap = phase.column(80.0, x.lo, x.hi);
+        let (top, bottom) = (phase.row(360.0, 0.0, 360.0), phase.row(0.0, 0.0, 360.0));
+        let near: Vec<(usize, usize)> = img
+            .find(series_colour(0), 60.0)
+            .into_iter()
+            .filter(|&p| phase.contains(p) && (p.0 as f64 - wrap).abs() <= 3.0)
+            .collect();
+        let (mut high, mut low) = (0, 0);
+        for &(x, y) in &near {
+            let y = y as f64;
+            assert!(
+                y - top <= 6.0 || bottom - y <= 6.0,
+                "pixel ({x}, {y}) joins 360 to 0 across the panel"
+            );
+            if y - top <= 6.0 { high += 1 } else { low += 1 }
+        }
+        assert!(
+            high > 0 && low > 0,
+            "line missing at the wrap: {high} {low}"
+        );
     }
 }

@@ -9,9 +9,9 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
-use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
-use crate::panel::{Frame, PixelMap};
+use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
+use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
+use crate::panel::{Frame, PixelMap, runs};
 use crate::place::{Occupancy, Rect};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
 
@@ -43,9 +43,7 @@ pub struct CampbellChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn campbell_chart(path: &Path, chart: &CampbellChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(path, chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(path, chart))
 }
 
 struct Prepared<'c> {
@@ -75,16 +73,11 @@ impl<'c> Prepared<'c> {
             .branches
             .iter()
             .map(|b| {
-                let mut runs = vec![Vec::new()];
-                for (&n, &f) in chart.speeds_hz.iter().zip(&b.freqs_hz) {
-                    if n.is_finite() && f.is_finite() {
-                        runs.last_mut().unwrap().push((n, f));
-                    } else if !runs.last().unwrap().is_empty() {
-                        runs.push(Vec::new());
-                    }
-                }
-                runs.retain(|r| !r.is_empty());
-                runs
+                let pts = chart.speeds_hz.iter().zip(&b.freqs_hz);
+                runs(
+                    pts.map(|(&n, &f)| (n.is_finite() && f.is_finite()).then_some((n, f))),
+                    |_, _| false,
+                )
             })
             .collect();
         let pts = || runs.iter().flatten().flatten();
@@ -196,15 +189,11 @@ impl Figure for Prepared<'_> {
         let chart = self.frame(0.0).build(canvas)?;
         let map = PixelMap::of(&chart);
         drop(chart);
-        let cands = legend_candidates(&map.area, lw, lh);
-        let inside = match self.occupancy(&map).best(&cands, &map.area, u(4.0)) {
-            Some((i, c)) if c < 0.5 => Some(cands[i]),
-            _ => None,
-        };
+        let inside = inside_spot(&self.occupancy(&map), &map.area, lw, lh);
         let margin_right = if inside.is_some() || entries.is_empty() {
             0.0
         } else {
-            lw + u(24.0)
+            margin_beside(lw)
         };
 
         let frame = self.frame(margin_right);
@@ -212,7 +201,7 @@ impl Figure for Prepared<'_> {
         let map = PixelMap::of(&chart);
         frame.decorate(canvas, &mut chart, &map, true)?;
         drop(chart);
-        let legend = inside.unwrap_or(Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh));
+        let legend = inside.unwrap_or_else(|| beside(&map.area, lw, lh));
 
         let mut occ = self.occupancy(&map);
         if inside.is_some() {
@@ -374,7 +363,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     /// Gyroscopic overhung disc: each mode splits into a rising forward and a
     /// falling backward branch, f = sqrt(f0² + (g n/2)²) ± g n/2. The first
@@ -420,11 +409,7 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("campbell");
         let chart = overhung();
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("campbell.{ext}"));
-            campbell_chart(&path, &chart).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "campbell", |p| campbell_chart(p, &chart));
         // Uppercase extensions are still PNG.
         campbell_chart(&dir.path().join("CAMPBELL.PNG"), &chart).unwrap();
     }

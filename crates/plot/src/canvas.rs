@@ -13,7 +13,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use crate::PlotError;
 use crate::legend::Shape;
 use crate::place::Rect;
-use crate::theme::{SCALE, SIZE, font, register_fonts, stroke, u, ui};
+use crate::theme::{
+    GREY, NOTE_PX, REFERENCE_DASH, SCALE, SIZE, font, register_fonts, stroke, u, ui,
+};
 
 const CANVAS: (u32, u32) = (SIZE.0 * SCALE as u32, SIZE.1 * SCALE as u32);
 
@@ -70,7 +72,18 @@ fn paint<DB: DrawingBackend>(
     root.present().map_err(|e| e.to_string())
 }
 
-pub(crate) fn render(path: &Path, format: Format, figure: &impl Figure) -> Result<(), PlotError> {
+/// Write the figure that `prepare` makes from a chart's data to `path`. The
+/// extension is checked first, so that a wrong one is reported whatever the
+/// data, and nothing is written for data that cannot be drawn.
+pub(crate) fn write<F: Figure>(
+    path: &Path,
+    prepare: impl FnOnce() -> Result<F, PlotError>,
+) -> Result<(), PlotError> {
+    let format = Format::from_path(path)?;
+    render(path, format, &prepare()?)
+}
+
+fn render(path: &Path, format: Format, figure: &impl Figure) -> Result<(), PlotError> {
     let fail = |e: String| draw_error(path, e);
     register_fonts().map_err(fail)?;
     match format {
@@ -173,6 +186,17 @@ impl<DB: DrawingBackend> Canvas<'_, DB> {
         self.text(text, at, self.text_style(px, h, v))
     }
 
+    /// A note in the box the layout chose for it: from its left edge,
+    /// centred on its height.
+    pub(crate) fn note(&self, text: &str, r: &Rect, colour: &'static RGBColor) -> DrawResult<DB> {
+        self.text(
+            text,
+            (r.x0, r.centre().1),
+            self.text_style(NOTE_PX, HPos::Left, VPos::Center)
+                .color(colour),
+        )
+    }
+
     /// A marker centred on a canvas position; `size` in figure pixels.
     pub(crate) fn marker(
         &self,
@@ -249,6 +273,11 @@ impl<DB: DrawingBackend> Canvas<'_, DB> {
             .collect();
         self.root
             .draw(&DashedPathElement::new(ipts, ui(dash.0), ui(dash.1), style))
+    }
+
+    /// A reference line from `a` to `b`.
+    pub(crate) fn reference(&self, a: (f64, f64), b: (f64, f64)) -> DrawResult<DB> {
+        self.dashed(&[a, b], REFERENCE_DASH, GREY.stroke_width(stroke(1.0)))
     }
 
     /// The black frame around the plot area; plotters only draws the left

@@ -10,11 +10,11 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent, format_fixed, format_sci, nice_step};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, render};
+use crate::canvas::{Canvas, DrawResult, Figure, Format, draw_error, write};
 use crate::colourbar::{ColourBar, Fill};
 use crate::legend::{Glyph, LegendEntry, Shape, legend_candidates};
 use crate::panel::{Frame, PixelMap};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, resample};
 use crate::theme::{AXIS_PX, NO_VALUE, NOTE_PX, TICK_PX, light_viridis, stroke, u};
 
 /// What a marker stands for; each kind has its own shape.
@@ -90,9 +90,7 @@ const LOG_RANGE: f64 = 1e-6;
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn contour_chart(path: &Path, chart: &ContourChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(path, chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(path, chart))
 }
 
 /// One unbroken isoline in data coordinates.
@@ -634,21 +632,7 @@ struct PixLine {
 
 impl PixLine {
     fn new(level: usize, raw: Vec<(f64, f64)>) -> PixLine {
-        let step = u(2.0);
-        let mut pts = Vec::with_capacity(raw.len() * 2);
-        for w in raw.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let n = ((b.0 - a.0).hypot(b.1 - a.1) / step)
-                .ceil()
-                .clamp(1.0, 4000.0) as usize;
-            for k in 0..n {
-                let t = k as f64 / n as f64;
-                pts.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
-            }
-        }
-        if let Some(&p) = raw.last() {
-            pts.push(p);
-        }
+        let pts = resample(&raw, u(2.0));
         let mut s = Vec::with_capacity(pts.len());
         let mut acc = 0.0;
         for (i, p) in pts.iter().enumerate() {
@@ -1019,7 +1003,7 @@ fn cut(pts: &[(f64, f64)], gaps: &[Rect]) -> Vec<Vec<(f64, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, distance, temp_dir, written_png};
 
     fn grid() -> (Vec<f64>, Vec<f64>) {
         let loc: Vec<f64> = (0..=100).map(|i| i as f64).collect();
@@ -1105,11 +1089,9 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("contour");
         for (name, chart) in [("freq", frequency_map()), ("amp", amplitude_map())] {
-            for ext in ["png", "svg"] {
-                let path = dir.path().join(format!("contour_{name}.{ext}"));
-                contour_chart(&path, &chart).unwrap();
-                assert_figure(&path);
-            }
+            assert_writes(dir.path(), &format!("contour_{name}"), |p| {
+                contour_chart(p, &chart)
+            });
         }
     }
 
@@ -1138,6 +1120,14 @@ mod tests {
         assert!(auto_levels(3.0, 3.0, false).is_empty());
     }
 
+    /// Total length of vertical isolines.
+    fn vertical_length(lines: &[Isoline]) -> f64 {
+        lines
+            .iter()
+            .flat_map(|l| l.pts.windows(2).map(|w| (w[1].1 - w[0].1).abs()))
+            .sum()
+    }
+
     #[test]
     fn isolines_skip_border_and_nan() {
         // z = x on a 5x4 grid with a NaN node: the level 1.5 line is x = 1.5.
@@ -1153,28 +1143,12 @@ mod tests {
                 assert!((0.0..=3.0).contains(&p.1));
             }
         }
-        let total: f64 = lines
-            .iter()
-            .map(|l| {
-                l.pts
-                    .windows(2)
-                    .map(|w| (w[1].1 - w[0].1).abs())
-                    .sum::<f64>()
-            })
-            .sum();
+        let total = vertical_length(&lines);
         assert!((total - 3.0).abs() < 1e-9, "length {total}");
         // A gap next to the line removes the cells that touch it.
         z[3 * 5 + 2] = f64::NAN;
         let lines = isolines(&xs, &ys, &z, &[1.5]).unwrap();
-        let total: f64 = lines
-            .iter()
-            .map(|l| {
-                l.pts
-                    .windows(2)
-                    .map(|w| (w[1].1 - w[0].1).abs())
-                    .sum::<f64>()
-            })
-            .sum();
+        let total = vertical_length(&lines);
         assert!((total - 2.0).abs() < 1e-9, "length {total}");
     }
 
@@ -1222,5 +1196,59 @@ mod tests {
         let flat_path = dir.path().join("flat.png");
         contour_chart(&flat_path, &flat).unwrap();
         assert!(flat_path.exists());
+    }
+
+    #[test]
+    fn fill_colour_follows_the_value() {
+        // z = x + y on an 11 x 7 grid, no isolines (the only level is below
+        // the data) and no markers, so that the fill shows everywhere.
+        let x: Vec<f64> = (0..=10).map(f64::from).collect();
+        let y: Vec<f64> = (0..=6).map(f64::from).collect();
+        let z = y
+            .iter()
+            .flat_map(|&b| x.iter().map(move |&a| a + b))
+            .collect();
+        let chart = ContourChart {
+            title: "z = x + y".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            z_label: "z".into(),
+            x,
+            y,
+            z,
+            levels: vec![-1.0],
+            ..Default::default()
+        };
+        let img = written_png("contour-fill", |p| contour_chart(p, &chart));
+        let frame = img.frame();
+        // The axes are exactly the grid's extent.
+        let at = |i: usize, j: usize| {
+            let px = frame.column(i as f64, 0.0, 10.0).round() as usize;
+            let py = frame.row(j as f64, 0.0, 6.0).round() as usize;
+            img.at(px, py)
+        };
+        // Viridis grows greener from its dark purple to its yellow end, and
+        // washing it out towards white keeps that order.
+        // Nodes off the frame lines, which would darken them.
+        for j in 1..5 {
+            for i in 1..9 {
+                let (a, b) = (at(i, j), at(i + 1, j));
+                assert!(b[1] > a[1], "({i}, {j}) {a:?} -> {b:?}");
+                let up = at(i, j + 1);
+                assert!(up[1] > a[1], "({i}, {j}) {a:?} -> up {up:?}");
+                // Equal values, equal colours.
+                let d = distance(b, RGBColor(up[0], up[1], up[2]));
+                assert!(d <= 4.0, "({i}, {j}): {b:?} vs {up:?}");
+            }
+        }
+        let (low, high) = (at(1, 1), at(9, 5));
+        assert!(
+            low[2] > low[0] && low[2] > low[1],
+            "low end not purple: {low:?}"
+        );
+        assert!(
+            high[0] > high[2] && high[1] > high[2],
+            "high end not yellow: {high:?}"
+        );
     }
 }

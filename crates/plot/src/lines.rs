@@ -5,14 +5,13 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
-use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, legend_candidates};
-use crate::panel::{Frame, PixelMap};
-use crate::place::{Occupancy, Rect};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
+use crate::legend::{Glyph, LegendEntry, POINT_SHAPES, Shape, beside, inside_spot, margin_beside};
+use crate::panel::{Frame, PixelMap, runs};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, POINT_SIZE, series_colour, stroke, u};
 
 /// How a series is drawn.
@@ -50,9 +49,7 @@ pub struct LineChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn line_chart(path: &Path, chart: &LineChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {
@@ -119,19 +116,11 @@ impl<'c> Prepared<'c> {
             .series
             .iter()
             .map(|s| {
-                let mut runs = vec![Vec::new()];
-                for &(px, py) in &s.points {
-                    match (x.to_plot(px), y.to_plot(py)) {
-                        (Some(a), Some(b)) => runs.last_mut().unwrap().push((a, b)),
-                        _ => {
-                            if !runs.last().unwrap().is_empty() {
-                                runs.push(Vec::new());
-                            }
-                        }
-                    }
-                }
-                runs.retain(|r| !r.is_empty());
-                runs
+                let pts = s.points.iter();
+                runs(
+                    pts.map(|&(px, py)| Some((x.to_plot(px)?, y.to_plot(py)?))),
+                    |_, _| false,
+                )
             })
             .collect();
         Ok(Prepared {
@@ -152,30 +141,9 @@ impl<'c> Prepared<'c> {
             .filter(|(_, s)| !s.label.is_empty())
             .map(|(i, s)| LegendEntry {
                 label: s.label.clone(),
-                glyph: glyph(i, s.style),
+                glyph: Glyph::of_series(s.style, series_colour(i), point_shape(i), POINT_SIZE),
             })
             .collect()
-    }
-}
-
-fn glyph(i: usize, st: SeriesStyle) -> Glyph {
-    let colour = series_colour(i);
-    let shape = point_shape(i);
-    match st {
-        SeriesStyle::Solid => Glyph::Line {
-            colour,
-            dashed: false,
-        },
-        SeriesStyle::Dashed => Glyph::Line {
-            colour,
-            dashed: true,
-        },
-        SeriesStyle::Points => Glyph::Marker {
-            shape,
-            colour,
-            size: POINT_SIZE,
-        },
-        SeriesStyle::LinePoints => Glyph::LineMarker { colour, shape },
     }
 }
 
@@ -197,9 +165,8 @@ impl Figure for Prepared<'_> {
         let map = PixelMap::of(&chart);
         frame.decorate(canvas, &mut chart, &map, true)?;
         drop(chart);
-        let legend = (!entries.is_empty()).then(|| {
-            legend.unwrap_or_else(|| Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh))
-        });
+        let legend =
+            (!entries.is_empty()).then(|| legend.unwrap_or_else(|| beside(&map.area, lw, lh)));
 
         let mut labels = Occupancy::default();
         if let Some(r) = legend {
@@ -271,18 +238,15 @@ impl Prepared<'_> {
             let map = PixelMap::of(&chart);
             drop(chart);
             let occ = self.occupancy(&map, &y, 0.004);
-            let cands = legend_candidates(&map.area, lw, lh);
-            if let Some((i, cost)) = occ.best(&cands, &map.area, u(4.0)) {
-                if cost < 0.5 {
-                    return Ok((y, 0.0, Some(cands[i])));
-                }
+            if let Some(r) = inside_spot(&occ, &map.area, lw, lh) {
+                return Ok((y, 0.0, Some(r)));
             }
             if attempt == 0 && !self.chart.log_y {
                 let h = (map.area.y1 - map.area.y0).max(1.0);
                 y = headroom(&self.y, (lh + u(20.0)) / h);
             }
         }
-        Ok((self.y.clone(), lw + u(24.0), None))
+        Ok((self.y.clone(), margin_beside(lw), None))
     }
 
     /// Data pixels; reference lines weigh `ref_weight` each sample, since a
@@ -316,14 +280,13 @@ impl Prepared<'_> {
         y: &Axis,
         labels: &mut Occupancy,
     ) -> DrawResult<DB> {
-        let dashed = GREY.stroke_width(stroke(1.0));
         let data = self.occupancy(map, y, 0.3);
         let area = map.area.inflate(-u(3.0));
         let gap = u(5.0);
         for (v, label) in &self.hlines {
             let Some(p) = y.to_plot(*v) else { continue };
             let (a, b) = (map.px((self.x.lo, p)), map.px((self.x.hi, p)));
-            canvas.dashed(&[a, b], (8.0, 5.0), dashed)?;
+            canvas.reference(a, b)?;
             if label.is_empty() {
                 continue;
             }
@@ -345,7 +308,7 @@ impl Prepared<'_> {
                 continue;
             };
             let (a, b) = (map.px((p, y.lo)), map.px((p, y.hi)));
-            canvas.dashed(&[a, b], (8.0, 5.0), dashed)?;
+            canvas.reference(a, b)?;
             if label.is_empty() {
                 continue;
             }
@@ -373,26 +336,13 @@ fn place<DB: DrawingBackend>(
     labels: &mut Occupancy,
     text: &str,
 ) -> DrawResult<DB> {
-    let best = cands
-        .iter()
-        .filter(|r| r.within(area))
-        .map(|r| {
-            let probe = r.inflate(u(2.0));
-            (r, data.cost(&probe) + labels.cost(&probe))
-        })
-        .fold(None, |acc: Option<(&Rect, f64)>, (r, c)| match acc {
-            Some((_, b)) if b <= c => acc,
-            _ => Some((r, c)),
-        });
-    if let Some((r, _)) = best {
-        labels.add_box(*r);
-        canvas.text(
-            text,
-            (r.x0, r.centre().1),
-            canvas
-                .text_style(NOTE_PX, HPos::Left, VPos::Center)
-                .color(&GREY),
-        )?;
+    let best = cheapest(cands, area, |r| {
+        let probe = r.inflate(u(2.0));
+        data.cost(&probe) + labels.cost(&probe)
+    });
+    if let Some((i, _)) = best {
+        labels.add_box(cands[i]);
+        canvas.note(text, &cands[i], &GREY)?;
     }
     Ok(())
 }
@@ -400,7 +350,8 @@ fn place<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{Pixels, assert_writes, svg_polylines, temp_dir, written_png};
+    use crate::theme::SCALE;
 
     /// First bending frequency falling with crack depth, as in paper Fig. 6.
     fn fig6() -> LineChart {
@@ -507,11 +458,9 @@ mod tests {
     fn renders_png_and_svg() {
         let dir = temp_dir("lines");
         for (name, chart) in [("fig6", fig6()), ("bode", bode()), ("small", small())] {
-            for ext in ["png", "svg"] {
-                let path = dir.path().join(format!("lines_{name}.{ext}"));
-                line_chart(&path, &chart).unwrap();
-                assert_figure(&path);
-            }
+            assert_writes(dir.path(), &format!("lines_{name}"), |p| {
+                line_chart(p, &chart)
+            });
         }
     }
 
@@ -607,5 +556,89 @@ mod tests {
             line_chart(&bad, &chart),
             Err(PlotError::Draw { .. })
         ));
+    }
+
+    /// Two horizontal series at known heights over x = 0..10, without labels
+    /// so that no legend sample shares their colours.
+    fn levels() -> LineChart {
+        let flat = |y: f64| Series {
+            points: (0..=10).map(|x| (x as f64, y)).collect(),
+            ..Default::default()
+        };
+        LineChart {
+            title: "Two levels".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![flat(3.0), flat(10.0)],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn horizontal_series_sit_in_the_rows_the_axis_maps_them_to() {
+        let chart = levels();
+        let img = written_png("lines-levels", |p| line_chart(p, &chart));
+        let frame = img.frame();
+        assert!(frame.right - frame.left > 500.0 && frame.bottom - frame.top > 400.0);
+        let y = Prepared::new(&chart).unwrap().y;
+        let rows: Vec<f64> = chart
+            .series
+            .iter()
+            .map(|s| frame.row(s.points[0].1, y.lo, y.hi))
+            .collect();
+        assert!(rows[0] - rows[1] > 200.0, "{rows:?}");
+        for (i, want) in rows.into_iter().enumerate() {
+            let px = img.find(series_colour(i), 60.0);
+            assert!(px.len() > 500, "series {i}: {} pixels", px.len());
+            for &(x, y) in &px {
+                assert!(
+                    (y as f64 - want).abs() <= 2.5,
+                    "series {i}: pixel ({x}, {y}) far from row {want:.1}"
+                );
+            }
+            let mean = px.iter().map(|p| p.1 as f64).sum::<f64>() / px.len() as f64;
+            assert!(
+                (mean - want).abs() <= 1.0,
+                "series {i}: row {mean:.2}, want {want:.2}"
+            );
+            // x = 0..10 is the whole tight x axis: frame to frame.
+            let x0 = px.iter().map(|p| p.0).min().unwrap() as f64;
+            let x1 = px.iter().map(|p| p.0).max().unwrap() as f64;
+            assert!(
+                x0 <= frame.left + 3.0 && x1 >= frame.right - 3.0,
+                "{x0} {x1} {frame:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn svg_holds_the_same_polyline_as_the_png() {
+        let dir = temp_dir("lines-svg");
+        let chart = levels();
+        let png_path = dir.path().join("levels.png");
+        let svg_path = dir.path().join("levels.svg");
+        line_chart(&png_path, &chart).unwrap();
+        line_chart(&svg_path, &chart).unwrap();
+        let img = Pixels::read(&png_path);
+        let frame = img.frame();
+        let svg = std::fs::read_to_string(&svg_path).unwrap();
+        for (i, s) in chart.series.iter().enumerate() {
+            let lines = svg_polylines(&svg, series_colour(i));
+            assert_eq!(lines.len(), 1, "series {i}: {lines:?}");
+            let line = &lines[0];
+            assert_eq!(line.len(), s.points.len());
+            // Canvas units are SCALE figure pixels.
+            let rows: Vec<f64> = line.iter().map(|p| p.1 / SCALE).collect();
+            assert!(rows.iter().all(|&r| r == rows[0]), "not level: {rows:?}");
+            let px = img.find(series_colour(i), 60.0);
+            let mean = px.iter().map(|p| p.1 as f64).sum::<f64>() / px.len() as f64;
+            assert!(
+                (rows[0] - mean).abs() <= 1.0,
+                "SVG row {} PNG row {mean}",
+                rows[0]
+            );
+            let (x0, x1) = (line[0].0 / SCALE, line[line.len() - 1].0 / SCALE);
+            assert!((x0 - frame.left).abs() <= 2.0 && (x1 - frame.right).abs() <= 2.0);
+        }
     }
 }

@@ -7,15 +7,13 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
-use crate::legend::{Glyph, LegendEntry, Shape};
-use crate::panel::{Panel, PixelMap, polyline, title, title_height, y_area};
-use crate::place::Rect;
-use crate::theme::{GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
+use crate::legend::{Glyph, LegendEntry, Shape, beside};
+use crate::panel::{Heading, Panel, PixelMap, polyline};
+use crate::theme::{GREY, LINE_W, series_colour, stroke, u, ui};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct OrbitChart {
@@ -37,9 +35,7 @@ pub struct OrbitChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn orbit_chart(path: &Path, chart: &OrbitChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {
@@ -85,6 +81,23 @@ impl<'c> Prepared<'c> {
         let x = Axis::exact(self.centre.0 - hx, self.centre.0 + hx, target(hx));
         let y = Axis::exact(self.centre.1 - hy, self.centre.1 + hy, target(hy));
         (x, y)
+    }
+
+    /// The panel on axes `x`, `y`, with the legend beside it (the plot area
+    /// is square-ish, so there is room).
+    fn panel<'p, DB: DrawingBackend>(
+        &'p self,
+        canvas: &Canvas<'_, DB>,
+        x: &'p Axis,
+        y: &'p Axis,
+        margin_top: f64,
+        margin_right: f64,
+    ) -> Panel<'p> {
+        Panel {
+            margin_top,
+            margin_right,
+            ..Panel::new(canvas, &self.chart.x_label, &self.chart.y_label, x, y)
+        }
     }
 
     fn entries(&self) -> Vec<LegendEntry> {
@@ -147,59 +160,26 @@ impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
         let entries = self.entries();
         let (lw, lh) = canvas.legend_size(&entries);
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
-        // The legend goes beside the square-ish plot area.
-        let margin_right = lw + u(30.0);
-        // Two passes: the tick labels set the plot area, which sets the axes.
+        let (margin_top, margin_right) = (heading.height(canvas), lw + u(30.0));
+        // A few passes: the tick labels set the plot area, which sets the axes.
         let (mut x, mut y) = self.axes(1.0, 1.0);
         for _ in 0..3 {
-            let p = Panel {
-                x_desc: &self.chart.x_label,
-                y_desc: &self.chart.y_label,
-                x: &x,
-                y: &y,
-                x_labels: true,
-                y_area: y_area(canvas, &y),
-                margin_top: title_h + note_h,
-                margin_right,
-                margin_bottom: 0.0,
-            };
+            let p = self.panel(canvas, &x, &y, margin_top, margin_right);
             let chart = p.build(canvas.root)?;
             let map = PixelMap::of(&chart);
             drop(chart);
             (x, y) = self.axes(map.area.x1 - map.area.x0, map.area.y1 - map.area.y0);
         }
-        let p = Panel {
-            x_desc: &self.chart.x_label,
-            y_desc: &self.chart.y_label,
-            x: &x,
-            y: &y,
-            x_labels: true,
-            y_area: y_area(canvas, &y),
-            margin_top: title_h + note_h,
-            margin_right,
-            margin_bottom: 0.0,
-        };
+        let p = self.panel(canvas, &x, &y, margin_top, margin_right);
         let mut chart = p.build(canvas.root)?;
         let map = PixelMap::of(&chart);
         p.decorate(&mut chart, true)?;
         drop(chart);
-        title(canvas, &self.chart.title, &map.area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            let cx = (map.area.x0 + map.area.x1) / 2.0;
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &map.area)?;
         // Cross-hairs through the origin when it is in view.
         let origin = map.px((0.0, 0.0));
         if map.area.contains(origin) {
@@ -260,8 +240,7 @@ impl Figure for Prepared<'_> {
                 canvas.marker(p, Shape::Circle, KEY_COLOUR, 5.0)?;
             }
         }
-        let r = Rect::at(map.area.x1 + u(14.0), map.area.y0, lw, lh);
-        canvas.legend(&entries, &r)?;
+        canvas.legend(&entries, &beside(&map.area, lw, lh))?;
         canvas.frame(&map.area)
     }
 }
@@ -269,7 +248,7 @@ impl Figure for Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir, written_png};
 
     #[test]
     fn renders_png_and_svg() {
@@ -298,11 +277,7 @@ mod tests {
             keyphasor_label: "keyphasor".into(),
         };
         let dir = temp_dir("orbit");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("orbit.{ext}"));
-            orbit_chart(&path, &chart).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "orbit", |p| orbit_chart(p, &chart));
         let p = Prepared::new(&chart).unwrap();
         let (x, y) = p.axes(1200.0, 1000.0);
         let (sx, sy) = (1200.0 / (x.hi - x.lo), 1000.0 / (y.hi - y.lo));
@@ -311,5 +286,76 @@ mod tests {
             orbit_chart(&dir.path().join("e.png"), &OrbitChart::default()),
             Err(PlotError::Empty(_))
         ));
+    }
+
+    #[test]
+    fn a_circle_is_drawn_round_about_the_centre() {
+        let path: Vec<(f64, f64)> = (0..=360)
+            .map(|d| {
+                let t = (d as f64).to_radians();
+                (2.0 * t.cos(), 2.0 * t.sin())
+            })
+            .collect();
+        let chart = OrbitChart {
+            title: "A circle".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            path,
+            path_label: "circle".into(),
+            ..Default::default()
+        };
+        let img = written_png("orbit-circle", |p| orbit_chart(p, &chart));
+        let frame = img.frame();
+        // The data are centred on the origin, and so are the axes.
+        let c = (
+            (frame.left + frame.right) / 2.0,
+            (frame.top + frame.bottom) / 2.0,
+        );
+        let dist = |p: (usize, usize)| (p.0 as f64 - c.0).hypot(p.1 as f64 - c.1);
+        let px: Vec<(usize, usize)> = img
+            .find(series_colour(0), 60.0)
+            .into_iter()
+            .filter(|&p| frame.contains(p))
+            .collect();
+        let mut ds: Vec<f64> = px.iter().map(|&p| dist(p)).collect();
+        ds.sort_by(f64::total_cmp);
+        let r = ds[ds.len() / 2];
+        let half_side = 0.5 * (frame.right - frame.left).min(frame.bottom - frame.top);
+        assert!(r > 0.8 * half_side && r < 0.95 * half_side, "{r} {frame:?}");
+        // Arrowheads stick out near the extremes of the path (of its first
+        // quarter, a degree or two short of them); leave them out.
+        let arrows = [(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)].map(|d| (c.0 + d.0, c.1 + d.1));
+        let ring: Vec<(usize, usize)> = px
+            .into_iter()
+            .filter(|&p| {
+                arrows
+                    .iter()
+                    .all(|a| (p.0 as f64 - a.0).hypot(p.1 as f64 - a.1) > 24.0)
+            })
+            .collect();
+        for &p in &ring {
+            assert!(
+                (dist(p) - r).abs() <= 2.0,
+                "pixel {p:?} at {:.1}, radius {r:.1}",
+                dist(p)
+            );
+        }
+        // All the way round: every 30 degrees has its pixels.
+        let mut sectors = [0usize; 12];
+        for &p in &ring {
+            let a = (c.1 - p.1 as f64)
+                .atan2(p.0 as f64 - c.0)
+                .to_degrees()
+                .rem_euclid(360.0);
+            sectors[(a / 30.0) as usize % 12] += 1;
+        }
+        assert!(sectors.iter().all(|&n| n > 20), "{sectors:?}");
+        // The ring's own middle is the frame's: equal scales, no offset.
+        let mid = |f: fn(&(usize, usize)) -> usize| {
+            let lo = ring.iter().map(f).min().unwrap() as f64;
+            let hi = ring.iter().map(f).max().unwrap() as f64;
+            (lo + hi) / 2.0
+        };
+        assert!((mid(|p| p.0) - c.0).abs() <= 1.5 && (mid(|p| p.1) - c.1).abs() <= 1.5);
     }
 }

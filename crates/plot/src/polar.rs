@@ -13,10 +13,10 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{format_fixed, nice_step};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::{Glyph, LegendEntry, Shape};
 use crate::panel::{polyline, title, title_height};
-use crate::place::{Occupancy, Rect};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{GREY, LINE_W, NOTE_PX, TICK_PX, series_colour, stroke, u};
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -40,9 +40,7 @@ pub struct PolarChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn polar_chart(path: &Path, chart: &PolarChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {
@@ -218,31 +216,20 @@ impl Figure for Prepared<'_> {
             if taken.cost(&dot) > 0.0 {
                 continue;
             }
-            let best = cands
-                .iter()
-                .filter(|r| r.within(&plot_box.inflate(pad)))
-                .map(|r| {
-                    (
-                        r,
-                        taken.cost(&r.inflate(u(3.0))) + occ.cost(&r.inflate(u(1.0))),
-                    )
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((r, c)) = best
+            let best = cheapest(&cands, &plot_box.inflate(pad), |r| {
+                taken.cost(&r.inflate(u(3.0))) + occ.cost(&r.inflate(u(1.0)))
+            });
+            if let Some((i, c)) = best
                 && c < 1000.0
             {
-                taken.add_box(*r);
+                taken.add_box(cands[i]);
                 taken.add_box(dot);
-                marked.push((p, text, *r));
+                marked.push((p, text, cands[i]));
             }
         }
         for (p, text, r) in &marked {
             canvas.marker(*p, Shape::Circle, BLACK, 3.0)?;
-            canvas.text(
-                text,
-                (r.x0, r.centre().1),
-                canvas.text_style(NOTE_PX, HPos::Left, VPos::Center),
-            )?;
+            canvas.note(text, r, &BLACK)?;
         }
         if let Some(p) = peak {
             canvas.marker(p, Shape::Diamond, RGBColor(214, 39, 40), 6.0)?;
@@ -312,7 +299,7 @@ fn ring_label(v: f64, step: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     fn chart() -> PolarChart {
         // A single-mode resonance: a circle through the origin.
@@ -343,11 +330,7 @@ mod tests {
     #[test]
     fn renders_png_and_svg() {
         let dir = temp_dir("polar");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("polar.{ext}"));
-            polar_chart(&path, &chart()).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "polar", |p| polar_chart(p, &chart()));
         assert!(matches!(
             polar_chart(&dir.path().join("e.png"), &PolarChart::default()),
             Err(PlotError::Empty(_))

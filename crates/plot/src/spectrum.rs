@@ -10,10 +10,10 @@ use plotters::style::text_anchor::{HPos, VPos};
 
 use crate::PlotError;
 use crate::axis::{Axis, extent};
-use crate::canvas::{Canvas, DrawResult, Figure, Format, render};
+use crate::canvas::{Canvas, DrawResult, Figure, write};
 use crate::legend::Shape;
-use crate::panel::{Panel, PixelMap, polyline, thin, title, title_height, y_area};
-use crate::place::{Occupancy, Rect};
+use crate::panel::{Heading, Panel, PixelMap, polyline, thin};
+use crate::place::{Occupancy, Rect, cheapest};
 use crate::theme::{GREY, NOTE_PX, series_colour, stroke, u};
 
 /// A labelled point on the spectrum.
@@ -44,9 +44,7 @@ pub struct SpectrumChart {
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
 pub fn spectrum_chart(path: &Path, chart: &SpectrumChart) -> Result<(), PlotError> {
-    let format = Format::from_path(path)?;
-    let figure = Prepared::new(chart)?;
-    render(path, format, &figure)
+    write(path, || Prepared::new(chart))
 }
 
 struct Prepared<'c> {
@@ -105,22 +103,19 @@ impl<'c> Prepared<'c> {
 
 impl Figure for Prepared<'_> {
     fn draw<DB: DrawingBackend>(&self, canvas: &Canvas<'_, DB>) -> DrawResult<DB> {
-        let title_h = title_height(canvas, &self.chart.title);
-        let note_h = if self.chart.note.is_empty() {
-            0.0
-        } else {
-            canvas.text_size(&self.chart.note, NOTE_PX).1 + u(6.0)
+        let heading = Heading {
+            title: &self.chart.title,
+            note: &self.chart.note,
         };
         let p = Panel {
-            x_desc: &self.chart.x_label,
-            y_desc: &self.chart.y_label,
-            x: &self.x,
-            y: &self.y,
-            x_labels: true,
-            y_area: y_area(canvas, &self.y),
-            margin_top: title_h + note_h,
-            margin_right: 0.0,
-            margin_bottom: 0.0,
+            margin_top: heading.height(canvas),
+            ..Panel::new(
+                canvas,
+                &self.chart.x_label,
+                &self.chart.y_label,
+                &self.x,
+                &self.y,
+            )
         };
         let mut chart = p.build(canvas.root)?;
         let map = PixelMap::of(&chart);
@@ -138,17 +133,7 @@ impl Figure for Prepared<'_> {
         }
         p.decorate(&mut chart, true)?;
         drop(chart);
-        title(canvas, &self.chart.title, &area, 0.0)?;
-        if !self.chart.note.is_empty() {
-            let cx = (area.x0 + area.x1) / 2.0;
-            canvas.text(
-                &self.chart.note,
-                (cx, title_h + u(2.0)),
-                canvas
-                    .text_style(NOTE_PX, HPos::Center, VPos::Top)
-                    .color(&GREY),
-            )?;
-        }
+        heading.draw(canvas, &area)?;
         let px: Vec<(f64, f64)> = self.pts.iter().map(|q| map.px(*q)).collect();
         let px = thin(&px);
         polyline(canvas, &px, &area, series_colour(0), 1.2, false)?;
@@ -214,29 +199,25 @@ impl Figure for Prepared<'_> {
                     },
                 )
             };
-            let best = cands
-                .iter()
-                .filter(|r| r.within(&inner))
-                .map(|r| {
-                    let c = r.centre();
-                    let dist = (c.0 - p.0).hypot(c.1 - p.1) / u(1.0);
-                    let crossings = leaders
+            let best = cheapest(&cands, &inner, |r| {
+                let c = r.centre();
+                let dist = (c.0 - p.0).hypot(c.1 - p.1) / u(1.0);
+                let crossings = leaders
+                    .iter()
+                    .filter(|l| crosses(**l, (foot(r), p)))
+                    .count()
+                    + boxes
                         .iter()
-                        .filter(|l| crosses(**l, (foot(r), p)))
-                        .count()
-                        + boxes
-                            .iter()
-                            .filter(|b| b.inflate(u(2.0)).clip(foot(r), p).is_some())
-                            .count();
-                    let crossings = crossings as f64;
-                    let cost = occ.cost(&r.inflate(u(2.0)))
-                        + taken.cost(&r.inflate(u(3.0)))
-                        + 0.02 * dist
-                        + 400.0 * crossings;
-                    (r, cost)
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((r, _)) = best {
+                        .filter(|b| b.inflate(u(2.0)).clip(foot(r), p).is_some())
+                        .count();
+                let crossings = crossings as f64;
+                occ.cost(&r.inflate(u(2.0)))
+                    + taken.cost(&r.inflate(u(3.0)))
+                    + 0.02 * dist
+                    + 400.0 * crossings
+            });
+            if let Some((i, _)) = best {
+                let r = &cands[i];
                 taken.add_box(*r);
                 boxes.push(*r);
                 // A leader from the label to the mark when they are apart.
@@ -251,11 +232,7 @@ impl Figure for Prepared<'_> {
                     [(bg.x0 as i32, bg.y0 as i32), (bg.x1 as i32, bg.y1 as i32)],
                     WHITE.mix(0.85).filled(),
                 ))?;
-                canvas.text(
-                    &m.label,
-                    (r.x0, r.centre().1),
-                    canvas.text_style(NOTE_PX, HPos::Left, VPos::Center),
-                )?;
+                canvas.note(&m.label, r, &BLACK)?;
             }
         }
         canvas.frame(&area)
@@ -275,7 +252,7 @@ fn crosses(a: ((f64, f64), (f64, f64)), b: ((f64, f64), (f64, f64))) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_figure, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir};
 
     #[test]
     fn renders_png_and_svg() {
@@ -319,11 +296,7 @@ mod tests {
             halves: Some(("← backward whirl".into(), "forward whirl →".into())),
         };
         let dir = temp_dir("spectrum");
-        for ext in ["png", "svg"] {
-            let path = dir.path().join(format!("spectrum.{ext}"));
-            spectrum_chart(&path, &chart).unwrap();
-            assert_figure(&path);
-        }
+        assert_writes(dir.path(), "spectrum", |p| spectrum_chart(p, &chart));
         assert!(matches!(
             spectrum_chart(&dir.path().join("e.png"), &SpectrumChart::default()),
             Err(PlotError::Empty(_))
