@@ -49,6 +49,47 @@ impl Plan {
 }
 
 pub(super) fn plan(rec: &Recording, opts: &ReplayOptions) -> Result<Plan> {
+    let (channels, withheld, counted) = select_channels(rec, opts)?;
+    let (window_start, window_end) = window(rec, opts)?;
+    let by_topic: HashMap<String, usize> = channels
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.topic.clone(), i))
+        .collect();
+    let mut p = Plan {
+        channels,
+        by_topic,
+        withheld,
+        window_start,
+        window_end,
+        lag: 0,
+        messages: 0,
+        estimated: false,
+        first_ns: u64::MAX,
+        last_ns: 0,
+        max_message: None,
+    };
+    match rec.chunk_spans() {
+        // A file with messages but no chunk may hold them outside chunks,
+        // where no index finds them.
+        Some(spans) if !opts.check && (counted == 0 || !spans.is_empty()) => {
+            from_summary(rec, &mut p, &spans, counted)?
+        }
+        _ => first_pass(rec, &mut p)?,
+    }
+    if p.messages == 0 {
+        return Err(nothing_in_window(rec, &p));
+    }
+    Ok(p)
+}
+
+/// The channels the topic options and the format select, the truth topics
+/// withheld, and the messages of the selected channels in the whole file;
+/// an error when the selection is empty or CSV would get more than one.
+fn select_channels(
+    rec: &Recording,
+    opts: &ReplayOptions,
+) -> Result<(Vec<Channel>, Vec<String>, u64)> {
     let csv = opts.to.format() == Some(Format::Csv);
     let infos = rec.channels();
     let topics: Vec<&str> = infos.iter().map(|i| i.topic.as_str()).collect();
@@ -124,6 +165,12 @@ pub(super) fn plan(rec: &Recording, opts: &ReplayOptions) -> Result<Plan> {
         });
     }
 
+    Ok((channels, withheld, counted))
+}
+
+/// The log-time window played: from the start plus `--start-offset`, for
+/// `--duration` (exclusive end; `u64::MAX` without one).
+fn window(rec: &Recording, opts: &ReplayOptions) -> Result<(u64, u64)> {
     let length_s = rec.duration_s();
     let offset = check_start_offset(opts.start_offset_s, Some(length_s))?;
     let window_start = rec
@@ -133,52 +180,28 @@ pub(super) fn plan(rec: &Recording, opts: &ReplayOptions) -> Result<Plan> {
         window_start.saturating_add(crate::record::proto::ns_from_s(d))
     });
 
-    let by_topic: HashMap<String, usize> = channels
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.topic.clone(), i))
-        .collect();
-    let mut p = Plan {
-        channels,
-        by_topic,
-        withheld,
-        window_start,
-        window_end,
-        lag: 0,
-        messages: 0,
-        estimated: false,
-        first_ns: u64::MAX,
-        last_ns: 0,
-        max_message: None,
-    };
-    match rec.chunk_spans() {
-        // A file with messages but no chunk may hold them outside chunks,
-        // where no index finds them.
-        Some(spans) if !opts.check && (counted == 0 || !spans.is_empty()) => {
-            from_summary(rec, &mut p, &spans, counted)?
-        }
-        _ => first_pass(rec, &mut p)?,
+    Ok((window_start, window_end))
+}
+
+/// Why a plan with no message in its window replays nothing.
+fn nothing_in_window(rec: &Recording, p: &Plan) -> Error {
+    Error::Unsuitable {
+        path: rec.path().display().to_string(),
+        problem: format!(
+            "nothing to replay: no message of {} has a log time from {:.3} s to {}",
+            p.channels
+                .iter()
+                .map(|c| c.topic.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            p.window_start as f64 * 1e-9,
+            if p.window_end == u64::MAX {
+                "the end".to_string()
+            } else {
+                format!("{:.3} s", p.window_end as f64 * 1e-9)
+            }
+        ),
     }
-    if p.messages == 0 {
-        return Err(Error::Unsuitable {
-            path: rec.path().display().to_string(),
-            problem: format!(
-                "nothing to replay: no message of {} has a log time from {:.3} s to {}",
-                p.channels
-                    .iter()
-                    .map(|c| c.topic.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                window_start as f64 * 1e-9,
-                if window_end == u64::MAX {
-                    "the end".to_string()
-                } else {
-                    format!("{:.3} s", window_end as f64 * 1e-9)
-                }
-            ),
-        });
-    }
-    Ok(p)
 }
 
 /// Reads every message: exact counts, bounds, lag and largest message, and

@@ -1,6 +1,8 @@
 use super::*;
 use crate::record::testutil::{self, Sample};
 use crate::record::{CHANNELS, proto, writer::RecordWriter};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 /// Every message of a sample, in the order `testutil::write` writes them.
 fn expected_messages(s: &Sample) -> Vec<(String, Decoded, u64)> {
@@ -45,21 +47,6 @@ fn record_boundaries(data: &[u8]) -> Vec<usize> {
     assert_eq!(pos + MAGIC.len(), data.len());
     out.push(data.len());
     out
-}
-
-/// A small deterministic generator (tests only need spread, not quality).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        self.0 >> 33
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
 }
 
 /// Everything a caller can do with a recording; must not panic or hang.
@@ -185,10 +172,10 @@ fn truncation_at_every_record_boundary_and_random_offsets() {
         "{chunks} chunks: the sample should span several"
     );
 
-    let mut rng = Lcg(7);
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut cuts: Vec<usize> = boundaries.clone();
     cuts.extend(boundaries.iter().map(|b| b + 1));
-    cuts.extend((0..150).map(|_| rng.below(data.len())));
+    cuts.extend((0..150).map(|_| rng.random_range(0..data.len())));
     cuts.retain(|&c| c < data.len());
     cuts.sort_unstable();
     cuts.dedup();
@@ -246,24 +233,24 @@ fn flipped_bytes_never_panic() {
         pos = next;
     }
     let bad = dir.path().join("bad.mcap");
-    let mut rng = Lcg(11);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
     let mut errors = 0;
     for i in 0..1200 {
         let mut copy = data.clone();
-        let flips = 1 + rng.below(3);
+        let flips = 1 + rng.random_range(0..3);
         for _ in 0..flips {
             let at = if i % 3 == 0 {
                 // Anywhere in the file.
-                rng.below(copy.len())
+                rng.random_range(0..copy.len())
             } else if i % 3 == 1 {
                 // Inside a chunk's header or its first bytes.
-                let c = &chunks[rng.below(chunks.len())];
-                c.start + rng.below(64.min(c.len()))
+                let c = &chunks[rng.random_range(0..chunks.len())];
+                c.start + rng.random_range(0..64.min(c.len()))
             } else {
-                let c = &chunks[rng.below(chunks.len())];
-                c.start + rng.below(c.len())
+                let c = &chunks[rng.random_range(0..chunks.len())];
+                c.start + rng.random_range(0..c.len())
             };
-            copy[at] ^= 1 << rng.below(8);
+            copy[at] ^= 1 << rng.random_range(0..8);
         }
         std::fs::write(&bad, &copy).unwrap();
         for rec in [Recording::open(&bad), Recording::open_prefix(&bad)] {
