@@ -51,6 +51,26 @@ enum Command {
     Info(InfoArgs),
     /// Play a recording back in real time to stdout, UDP or a Foxglove WebSocket server
     Replay(ReplayArgs),
+    /// Print every message at once as NDJSON, in the layout of the MCAP CLI's `mcap cat --json`
+    Cat(CatArgs),
+}
+
+#[derive(Args)]
+struct CatArgs {
+    /// Recording (.mcap)
+    file: PathBuf,
+    /// Print only these topics (comma-separated, as `mcap cat --topics`; globs and `re:` also work)
+    #[arg(long, value_name = "TOPICS", value_delimiter = ',')]
+    topics: Vec<String>,
+    /// Also print the ground truth (/truth/...), withheld by default
+    #[arg(long)]
+    include_truth: bool,
+    /// mcap-ndjson (the MCAP CLI's layout) or ndjson (replay's)
+    #[arg(long, value_enum, default_value_t = Format::McapNdjson)]
+    format: Format,
+    /// Print the intact prefix of a file that is incomplete
+    #[arg(long)]
+    allow_incomplete: bool,
 }
 
 #[derive(Args)]
@@ -147,7 +167,7 @@ struct ReplayArgs {
     /// Where to: stdout, udp://HOST:PORT or ws://HOST:PORT (host defaults to 127.0.0.1)
     #[arg(long, default_value = "stdout", value_parser = parse_target)]
     to: Target,
-    /// With --to stdout: ndjson (one JSON object per message) or csv (one row per probe sample)
+    /// With --to stdout: ndjson (one JSON object per message), mcap-ndjson (the layout of `mcap cat --json`) or csv (one row per probe sample)
     #[arg(long, value_enum, default_value_t = Format::Ndjson)]
     format: Format,
     /// Play the intact prefix of a file that is incomplete (still being written or cut short)
@@ -287,6 +307,7 @@ fn run(cli: Cli, out: &mut Printer) -> anyhow::Result<Status> {
         Command::Sweep(a) => sweep(a, out)?,
         Command::Info(a) => info(a, out)?,
         Command::Replay(a) => return replay(a),
+        Command::Cat(a) => return cat(a),
     }
     Ok(Status::Success)
 }
@@ -319,9 +340,9 @@ fn destination(a: &ReplayArgs) -> Result<Destination, Error> {
         settings: settings.into(),
         message,
     };
-    if a.format == Format::Csv && a.to != Target::Stdout {
+    if a.format != Format::Ndjson && a.to != Target::Stdout {
         return Err(conflict(
-            "--format csv",
+            &format!("--format {}", crackrig::names::name(&a.format)),
             format!(
                 "applies to --to stdout only; {} sends each message's stored protobuf bytes",
                 a.to
@@ -371,6 +392,36 @@ fn replay(a: ReplayArgs) -> anyhow::Result<Status> {
         crackrig::replay::Ending::Interrupted => Status::Interrupted,
         _ => Status::Success,
     })
+}
+
+/// `cat`: a replay at maximum rate to stdout, without notes, in the MCAP
+/// CLI's layout by default.
+fn cat(a: CatArgs) -> anyhow::Result<Status> {
+    let include = a
+        .topics
+        .iter()
+        .filter(|t| !t.is_empty())
+        .map(|p| Pattern::parse("--topics", p))
+        .collect::<Result<Vec<_>, Error>>()?;
+    let opts = ReplayOptions {
+        to: Destination::Stdout(a.format),
+        topics: TopicFilter {
+            include,
+            exclude: Vec::new(),
+            include_truth: a.include_truth,
+        },
+        file: a.file,
+        rate: None,
+        looping: false,
+        delay_s: 0.0,
+        start_offset_s: 0.0,
+        duration_s: None,
+        allow_incomplete: a.allow_incomplete,
+        check: false,
+        quiet: true,
+    };
+    crackrig::replay::run(&opts, &mut std::io::sink()).map_err(|e| e.renamed(REPLAY_FLAGS))?;
+    Ok(Status::Success)
 }
 
 fn simulate(a: SimulateArgs, out: &mut Printer) -> anyhow::Result<()> {

@@ -13,6 +13,11 @@
 //! Most messages are written by [`direct`], straight from their wire bytes;
 //! prost-reflect writes the rest and stays the reference the direct path is
 //! tested against.
+//!
+//! [`JsonMapping::Canonical`] writes the mapping with protobuf's own
+//! defaults instead (`firstSample`, fields at their default left out,
+//! 64-bit integers as strings), which is what the official MCAP CLI's
+//! `mcap cat --json` writes, for pipelines written against it.
 
 mod direct;
 #[cfg(test)]
@@ -32,6 +37,17 @@ enum Codec {
     Json,
 }
 
+/// Which JSON mapping of protobuf a decoder writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JsonMapping {
+    /// crackrig's: proto field names, every field, 64-bit integers as
+    /// numbers (the module documentation).
+    Crackrig,
+    /// protobuf's canonical mapping with its defaults, as `mcap cat --json`
+    /// writes it (prost-reflect's defaults, which the MCAP CLI uses too).
+    Canonical,
+}
+
 /// JSON decoders for the channels of a replay, by channel index.
 #[derive(Debug, Clone)]
 pub struct JsonDecoder {
@@ -43,11 +59,26 @@ impl JsonDecoder {
     /// Builds a decoder for each channel from its schema, or says which
     /// channel cannot be decoded and why.
     pub fn new(channels: &[Channel]) -> Result<JsonDecoder> {
-        let codecs = channels.iter().map(codec).collect::<Result<Vec<_>>>()?;
-        Ok(JsonDecoder {
-            codecs,
-            options: serialize_options(),
-        })
+        JsonDecoder::with_mapping(channels, JsonMapping::Crackrig)
+    }
+
+    /// [`new`](Self::new) for the given mapping. The direct transcoder
+    /// writes crackrig's mapping only, so the canonical one always goes
+    /// through prost-reflect.
+    pub fn with_mapping(channels: &[Channel], mapping: JsonMapping) -> Result<JsonDecoder> {
+        let mut codecs = channels.iter().map(codec).collect::<Result<Vec<_>>>()?;
+        let options = match mapping {
+            JsonMapping::Crackrig => serialize_options(),
+            JsonMapping::Canonical => {
+                for c in &mut codecs {
+                    if let Codec::Protobuf(_, direct) = c {
+                        *direct = None;
+                    }
+                }
+                SerializeOptions::new()
+            }
+        };
+        Ok(JsonDecoder { codecs, options })
     }
 
     /// Appends the JSON of one message of channel `index` to `out`.

@@ -243,6 +243,11 @@ fn open_sink(
                 &plan.channels,
                 flush_each,
             )?),
+            Format::McapNdjson => Box::new(stdout::NdjsonSink::mcap_cat(
+                std::io::stdout().lock(),
+                &plan.channels,
+                flush_each,
+            )?),
             Format::Csv => Box::new(stdout::CsvSink::new(std::io::stdout().lock(), flush_each)),
         },
         Destination::Udp(addr) => {

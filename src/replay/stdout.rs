@@ -1,5 +1,9 @@
 //! The stdout sinks: NDJSON, one JSON object per message
-//! (`{"topic": ..., "log_time_ns": ..., "message": {decoded fields}}`), and
+//! (`{"topic": ..., "log_time_ns": ..., "message": {decoded fields}}`), or
+//! in the layout of the official MCAP CLI's `mcap cat --json`
+//! (`{"topic": ..., "sequence": ..., "log_time": 1.018552876,
+//! "publish_time": ..., "data": {canonical protobuf JSON}}`, times in
+//! seconds with nine decimals, as its Go and Rust versions write them), and
 //! CSV, one row per probe sample (`time_s,probe_a_v,probe_b_v,probe_c_v`)
 //! for tools that want plain columns.
 //!
@@ -10,7 +14,7 @@
 
 use std::io::{self, BufWriter, Write};
 
-use super::decode::JsonDecoder;
+use super::decode::{JsonDecoder, JsonMapping};
 use super::{Channel, Delivery, Sink};
 use crate::error::{Error, Result};
 use crate::record::{Decoded, RecordMessage};
@@ -46,16 +50,34 @@ fn write_out(out: &mut impl Write, bytes: &[u8], flush_each: bool) -> Result<Del
 pub struct NdjsonSink<W: Write> {
     out: BufWriter<W>,
     decoder: JsonDecoder,
-    /// Per channel, the line up to the log time: `{"topic":"...","log_time_ns":`.
+    /// Per channel, the line up to the first number: `{"topic":"...","log_time_ns":`
+    /// (or `,"sequence":` in the MCAP CLI's layout).
     heads: Vec<Box<[u8]>>,
+    /// The MCAP CLI's layout instead of crackrig's.
+    mcap_cat: bool,
     flush_each: bool,
     bytes: u64,
+}
+
+/// `t` nanoseconds as seconds with nine decimals, a JSON number.
+fn decimal_seconds(out: &mut Vec<u8>, t: u64) {
+    // Writing into a Vec cannot fail.
+    let _ = write!(out, "{}.{:09}", t / 1_000_000_000, t % 1_000_000_000);
 }
 
 impl<W: Write> NdjsonSink<W> {
     /// Decodes `channels` by their embedded schemas; `flush_each` for a
     /// paced replay.
     pub fn new(out: W, channels: &[Channel], flush_each: bool) -> Result<Self> {
+        Self::with_layout(out, channels, flush_each, false)
+    }
+
+    /// [`new`](Self::new) in the official MCAP CLI's layout.
+    pub fn mcap_cat(out: W, channels: &[Channel], flush_each: bool) -> Result<Self> {
+        Self::with_layout(out, channels, flush_each, true)
+    }
+
+    fn with_layout(out: W, channels: &[Channel], flush_each: bool, mcap_cat: bool) -> Result<Self> {
         let heads = channels
             .iter()
             .map(|c| {
@@ -63,14 +85,24 @@ impl<W: Write> NdjsonSink<W> {
                 serde_json::to_writer(&mut head, &c.topic).map_err(|e| {
                     Error::Model(format!("cannot write the topic {:?} as JSON: {e}", c.topic))
                 })?;
-                head.extend_from_slice(b",\"log_time_ns\":");
+                head.extend_from_slice(if mcap_cat {
+                    b",\"sequence\":"
+                } else {
+                    b",\"log_time_ns\":"
+                });
                 Ok(head.into_boxed_slice())
             })
             .collect::<Result<_>>()?;
+        let mapping = if mcap_cat {
+            JsonMapping::Canonical
+        } else {
+            JsonMapping::Crackrig
+        };
         Ok(NdjsonSink {
             out: BufWriter::with_capacity(BUFFER_BYTES, out),
-            decoder: JsonDecoder::new(channels)?,
+            decoder: JsonDecoder::with_mapping(channels, mapping)?,
             heads,
+            mcap_cat,
             flush_each,
             bytes: 0,
         })
@@ -86,9 +118,18 @@ impl<W: Write> Sink for NdjsonSink<W> {
         out: &mut Vec<u8>,
     ) -> Result<()> {
         out.extend_from_slice(&self.heads[index]);
-        // Writing into a Vec cannot fail.
-        let _ = CompactFormatter.write_u64(out, m.log_time_ns);
-        out.extend_from_slice(b",\"message\":");
+        if self.mcap_cat {
+            let _ = CompactFormatter.write_u32(out, m.sequence);
+            out.extend_from_slice(b",\"log_time\":");
+            decimal_seconds(out, m.log_time_ns);
+            out.extend_from_slice(b",\"publish_time\":");
+            decimal_seconds(out, m.publish_time_ns);
+            out.extend_from_slice(b",\"data\":");
+        } else {
+            // Writing into a Vec cannot fail.
+            let _ = CompactFormatter.write_u64(out, m.log_time_ns);
+            out.extend_from_slice(b",\"message\":");
+        }
         self.decoder.write_json(index, channel, m, out)?;
         out.extend_from_slice(b"}\n");
         Ok(())

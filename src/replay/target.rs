@@ -102,8 +102,12 @@ fn resolve(whole: &str, hostport: &str, default_port: u16) -> Result<SocketAddr>
 /// How stdout writes messages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
-    /// One JSON object per message.
+    /// One JSON object per message: `topic`, `log_time_ns`, `message`.
     Ndjson,
+    /// One JSON object per message as the official MCAP CLI's `mcap cat
+    /// --json` writes it: `topic`, `sequence`, `log_time`, `publish_time`
+    /// (seconds with nine decimals), `data` (protobuf's canonical JSON).
+    McapNdjson,
     /// One row per probe sample.
     Csv,
 }
@@ -152,6 +156,7 @@ impl fmt::Display for Destination {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Destination::Stdout(Format::Ndjson) => write!(f, "stdout (ndjson)"),
+            Destination::Stdout(Format::McapNdjson) => write!(f, "stdout (mcap-ndjson)"),
             Destination::Stdout(Format::Csv) => write!(f, "stdout (csv)"),
             Destination::Udp(a) => write!(f, "udp://{a}"),
             Destination::Ws { addr, .. } => write!(f, "ws://{addr}"),

@@ -1,5 +1,5 @@
 //! The built binaries at their edges: the command line and its exit
-//! statuses (cli), replay's outputs and transports (replay), fault
+//! statuses (cli), `crackrig cat` against the MCAP CLI's layout (cat), replay's outputs and transports (replay), fault
 //! injection against the binary (faults), the Foxglove layout (foxglove),
 //! the committed fuzz findings (fuzz_corpus) and the Python examples
 //! (python_examples).
@@ -7,6 +7,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod cat;
 mod cli;
 mod faults;
 mod foxglove;
