@@ -138,28 +138,31 @@ struct ReplayArgs {
     /// Recording (.mcap)
     file: PathBuf,
     /// Playback speed: seconds of log time per second of wall time (0.01 to 1000)
-    #[arg(long, default_value_t = 1.0, conflicts_with = "max_rate")]
+    #[arg(short, long, default_value_t = 1.0, conflicts_with = "max_rate")]
     rate: f64,
     /// No pacing: send as fast as the sink takes the messages
     #[arg(long)]
     max_rate: bool,
     /// Start again from the beginning at the end, until Ctrl-C
-    #[arg(long = "loop")]
+    #[arg(short, long = "loop")]
     looping: bool,
+    /// Wall seconds to wait before the first message, as `ros2 bag play --delay` (0 to 3600)
+    #[arg(short, long, default_value_t = 0.0)]
+    delay: f64,
     /// Wall seconds between the end of one loop and the start of the next (0 to 3600)
     #[arg(long, default_value_t = 0.0, requires = "looping")]
-    delay: f64,
+    loop_delay: f64,
     /// Skip this many seconds of log time from the recording's first message
     #[arg(long, default_value_t = 0.0)]
     start_offset: f64,
     /// Play only this many seconds of log time (from the start offset)
-    #[arg(long)]
+    #[arg(long, visible_alias = "playback-duration")]
     duration: Option<f64>,
-    /// Play only topics matching this glob (`/rig/*`) or, after `re:`, regex (repeatable)
-    #[arg(long = "topics", value_name = "PATTERN")]
+    /// Play only topics matching these globs (`/rig/*`) or, after `re:`, regexes: several after one flag, commas, or the flag repeated
+    #[arg(long = "topics", value_name = "PATTERN", num_args = 1.., value_delimiter = ',')]
     topics: Vec<String>,
-    /// Do not play topics matching this glob or `re:` regex (repeatable)
-    #[arg(long = "exclude-topics", value_name = "PATTERN")]
+    /// Do not play topics matching these globs or `re:` regexes (as --topics)
+    #[arg(long = "exclude-topics", value_name = "PATTERN", num_args = 1.., value_delimiter = ',')]
     exclude_topics: Vec<String>,
     /// Also play the ground truth (/truth/...), withheld by default
     #[arg(long)]
@@ -316,7 +319,8 @@ fn run(cli: Cli, out: &mut Printer) -> anyhow::Result<Status> {
 /// the flags of `crackrig replay` name them.
 const REPLAY_FLAGS: &[(&str, &str)] = &[
     ("rate", "--rate"),
-    ("delay_s", "--delay"),
+    ("start_delay_s", "--delay"),
+    ("loop_delay_s", "--loop-delay"),
     ("duration_s", "--duration"),
     ("start_offset_s", "--start-offset"),
     ("to", "--to"),
@@ -378,8 +382,9 @@ fn replay(a: ReplayArgs) -> anyhow::Result<Status> {
         },
         file: a.file,
         rate: (!a.max_rate).then_some(a.rate),
+        start_delay_s: a.delay,
         looping: a.looping,
-        delay_s: a.delay,
+        loop_delay_s: a.loop_delay,
         start_offset_s: a.start_offset,
         duration_s: a.duration,
         allow_incomplete: a.allow_incomplete,
@@ -412,8 +417,9 @@ fn cat(a: CatArgs) -> anyhow::Result<Status> {
         },
         file: a.file,
         rate: None,
+        start_delay_s: 0.0,
         looping: false,
-        delay_s: 0.0,
+        loop_delay_s: 0.0,
         start_offset_s: 0.0,
         duration_s: None,
         allow_incomplete: a.allow_incomplete,

@@ -138,7 +138,8 @@ pub fn run_until(opts: &ReplayOptions, notes: &mut dyn Write, stop: &AtomicBool)
         &rec,
         opts.to.waits_for_subscriber(),
         opts.looping,
-        c.delay,
+        c.start_delay,
+        c.loop_delay,
     )?;
     let l = &played.lateness;
     let measured = |d: std::time::Duration| (l.count() > 0).then_some(d.as_secs_f64() * 1e3);

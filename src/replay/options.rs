@@ -1,6 +1,6 @@
 //! The options of a replay (modelled on `ros2 bag play`) and what can be
 //! checked of them before the file is read. Errors name the fields as this
-//! module does (`rate`, `delay_s`, `start_offset_s`); a command line renames
+//! module does (`rate`, `start_delay_s`, `start_offset_s`); a command line renames
 //! them to its flags ([`crate::Error::renamed`]).
 
 use std::path::PathBuf;
@@ -13,7 +13,7 @@ use crate::error::{Error, Result, check_positive, check_range};
 /// Slowest and fastest `rate`.
 pub const RATE_MIN: f64 = 0.01;
 pub const RATE_MAX: f64 = 1000.0;
-/// Longest `delay_s` between loops, in seconds.
+/// Longest `start_delay_s` and `loop_delay_s`, in seconds.
 pub const DELAY_MAX_S: f64 = 3600.0;
 /// Longest `duration_s`, in seconds (about 30 years).
 pub const DURATION_MAX_S: f64 = 1e9;
@@ -25,9 +25,12 @@ pub struct ReplayOptions {
     /// Log seconds per wall second ([`RATE_MIN`] to [`RATE_MAX`]); None: no
     /// pacing, as fast as the sink takes the messages.
     pub rate: Option<f64>,
-    /// Start again at the end, `delay_s` later.
+    /// Wall seconds to wait before the first message (`ros2 bag play
+    /// --delay`).
+    pub start_delay_s: f64,
+    /// Start again at the end, `loop_delay_s` later.
     pub looping: bool,
-    pub delay_s: f64,
+    pub loop_delay_s: f64,
     /// Seconds of log time skipped from the recording's first message.
     pub start_offset_s: f64,
     /// Seconds of log time played from the start offset (None: to the end).
@@ -50,8 +53,9 @@ impl Default for ReplayOptions {
         ReplayOptions {
             file: PathBuf::new(),
             rate: Some(1.0),
+            start_delay_s: 0.0,
             looping: false,
-            delay_s: 0.0,
+            loop_delay_s: 0.0,
             start_offset_s: 0.0,
             duration_s: None,
             topics: TopicFilter::default(),
@@ -66,7 +70,8 @@ impl Default for ReplayOptions {
 /// Checked options: everything that can be said before the file is read.
 pub(super) struct Checked {
     pub rate: Option<f64>,
-    pub delay: Duration,
+    pub start_delay: Duration,
+    pub loop_delay: Duration,
 }
 
 pub(super) fn check(opts: &ReplayOptions) -> Result<Checked> {
@@ -74,14 +79,16 @@ pub(super) fn check(opts: &ReplayOptions) -> Result<Checked> {
         .rate
         .map(|r| check_range("rate", r, RATE_MIN, RATE_MAX, ""))
         .transpose()?;
-    let delay = check_range("delay_s", opts.delay_s, 0.0, DELAY_MAX_S, "s")?;
+    let start_delay = check_range("start_delay_s", opts.start_delay_s, 0.0, DELAY_MAX_S, "s")?;
+    let loop_delay = check_range("loop_delay_s", opts.loop_delay_s, 0.0, DELAY_MAX_S, "s")?;
     if let Some(d) = opts.duration_s {
         check_positive("duration_s", d, DURATION_MAX_S, "s")?;
     }
     check_start_offset(opts.start_offset_s, None)?;
     Ok(Checked {
         rate,
-        delay: Duration::from_secs_f64(delay),
+        start_delay: Duration::from_secs_f64(start_delay),
+        loop_delay: Duration::from_secs_f64(loop_delay),
     })
 }
 
@@ -123,12 +130,12 @@ mod tests {
         });
         assert!(e.starts_with("rate = NaN is out of range"), "{e}");
         let e = err(ReplayOptions {
-            delay_s: -1.0,
+            loop_delay_s: -1.0,
             ..Default::default()
         });
         assert_eq!(
             e,
-            "delay_s = -1 is out of range: must be between 0 and 3600 s"
+            "loop_delay_s = -1 is out of range: must be between 0 and 3600 s"
         );
         let e = err(ReplayOptions {
             duration_s: Some(0.0),

@@ -243,7 +243,7 @@ fn first_pass(rec: &Recording, p: &mut Plan) -> Result<()> {
 ///   chunk for our files, which are in log-time order chunk to chunk); the
 ///   order they leave in is the same.
 /// - The first and last log time played must be exact: the loop schedule
-///   starts the next pass `--delay` after `last_ns`, and the note states
+///   starts the next pass `loop_delay_s` after `last_ns`, and the note states
 ///   them. The chunk indexes span all channels, so the chunks are read in
 ///   order of their start (end) times until no unread chunk can hold an
 ///   earlier (later) played message: for our files, the first and the last

@@ -122,12 +122,13 @@ impl<'a> Player<'a> {
         rec: &Recording,
         wait_for_subscriber: bool,
         looping: bool,
-        delay: Duration,
+        start_delay: Duration,
+        loop_delay: Duration,
     ) -> Result<Played> {
         let mut passes = 0u64;
         let mut started = None;
         let mut ending = Ending::Interrupted;
-        if !wait_for_subscriber || self.sink.wait_ready(self.stop) {
+        if (!wait_for_subscriber || self.sink.wait_ready(self.stop)) && self.wait(start_delay) {
             ending = Ending::Finished;
             let mut start = Start::FirstMessage;
             loop {
@@ -143,7 +144,7 @@ impl<'a> Player<'a> {
                 }
                 start = Start::At(self.pacer.next_pass_start(
                     self.plan.last_ns,
-                    delay,
+                    loop_delay,
                     Instant::now(),
                 ));
             }
@@ -159,6 +160,20 @@ impl<'a> Player<'a> {
             counts: self.counts,
             lateness: self.lateness,
         })
+    }
+
+    /// Waits `d` of wall time before the first message; false if stopped
+    /// (Ctrl-C) meanwhile.
+    fn wait(&self, d: Duration) -> bool {
+        let until = Instant::now() + d;
+        while !self.stop.load(Ordering::Relaxed) {
+            let now = Instant::now();
+            if now >= until {
+                return true;
+            }
+            std::thread::sleep((until - now).min(Duration::from_millis(10)));
+        }
+        false
     }
 
     /// Plays the window once; Some(ending) if the replay must end.

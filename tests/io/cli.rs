@@ -370,7 +370,7 @@ fn usage_errors_exit_2() {
         &["model", "--bogus"][..],
         &["simulate"],
         &["sweep", "-o", "somewhere"],
-        &["replay", FIXTURE, "--delay", "1"],
+        &["replay", FIXTURE, "--loop-delay", "1"],
     ] {
         let run = crackrig(args);
         run.no_panic(&format!("{args:?}"));

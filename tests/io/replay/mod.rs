@@ -6,11 +6,12 @@
 //!
 //! Split by what is under test: stdout's formats, topic selection, the
 //! window and the pacing (streams); UDP datagrams and the Foxglove
-//! WebSocket (network); and files incomplete or damaged, and the plan
-//! from the summary (damaged).
+//! WebSocket (network); the flags kept from `ros2 bag play` (ros2); and
+//! files incomplete or damaged, and the plan from the summary (damaged).
 
 mod damaged;
 mod network;
+mod ros2;
 mod streams;
 
 use std::path::Path;
