@@ -226,14 +226,8 @@ fn map_plot(
             kind: MarkerKind::Candidate,
         })
         .collect();
-    if let Some(e) = d.estimate {
-        markers.push(Marker {
-            x: to_pct(e.location_mm),
-            y: e.depth_pct,
-            label: "estimate".into(),
-            kind: MarkerKind::Estimate,
-        });
-    }
+    // Markers are drawn in order: the estimate last, so that it shows on
+    // top of the truth it lands on.
     if let Some(t) = &d.truth
         && t.model != "none"
     {
@@ -242,6 +236,14 @@ fn map_plot(
             y: t.depth_pct,
             label: format!("truth ({})", t.model),
             kind: MarkerKind::Truth,
+        });
+    }
+    if let Some(e) = d.estimate {
+        markers.push(Marker {
+            x: to_pct(e.location_mm),
+            y: e.depth_pct,
+            label: "estimate".into(),
+            kind: MarkerKind::Estimate,
         });
     }
     let mut chart = super::model::map_chart(

@@ -146,7 +146,15 @@ pub fn locus(path: &Path, rig: &Rig, loci: &[&Locus]) -> Result<()> {
     let series = loci
         .iter()
         .map(|l| Series {
-            label: format!("2X resonance {:.1} Hz", l.resonance_2x_hz),
+            // The x axis gives the depth; the legend, where along the shaft
+            // the locus runs over those depths.
+            label: match (l.points.first(), l.points.last()) {
+                (Some(a), Some(b)) => format!(
+                    "2X resonance {:.1} Hz: L1 {:.1} to {:.1} mm",
+                    l.resonance_2x_hz, a.location_mm, b.location_mm
+                ),
+                _ => format!("2X resonance {:.1} Hz", l.resonance_2x_hz),
+            },
             points: l
                 .points
                 .iter()
@@ -162,7 +170,7 @@ pub fn locus(path: &Path, rig: &Rig, loci: &[&Locus]) -> Result<()> {
             "peak 2X tilt along constant 2X resonance contours, {model} (c45 {conv}), rig {}",
             rig.preset
         ),
-        x_label: "pair number: crack depth [% of diameter]".into(),
+        x_label: "crack depth [% of diameter] (the location L1 follows along each locus)".into(),
         y_label: "peak 2X tilt [rad]".into(),
         series,
         log_y: true,
