@@ -1,10 +1,13 @@
 //! Pieces only the command-line tools share: the inclusive
 //! `start:stop:step` range syntax of grid flags, standard output that
-//! survives a closed pipe ([`stdout`]) and the exit statuses ([`exit`]).
+//! survives a closed pipe ([`stdout`]), the exit statuses ([`exit`]), and
+//! the completion scripts and man pages made from a tool's command tree
+//! ([`shell`]).
 //! Output files that appear whole or not at all are the library's
 //! ([`crate::output`]).
 
 pub mod exit;
+pub mod shell;
 pub mod stdout;
 
 use crate::error::{Error, Result};

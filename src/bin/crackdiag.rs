@@ -7,18 +7,19 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, CommandFactory, Parser, Subcommand, ValueEnum};
 use rayon::prelude::*;
 
 use crackrig::Error;
 use crackrig::calibrate::rig_file::CalibratedRig;
 use crackrig::charts::{self, Format};
 use crackrig::cli::exit::{self, Status};
+use crackrig::cli::shell::{self, CompletionsArgs, ManArgs};
 use crackrig::cli::stdout::Printer;
 use crackrig::crack::{C45Convention, CrackModel};
 use crackrig::diagnose::score::{self, FileScore, Tolerance};
 use crackrig::diagnose::{self, Method, Options};
-use crackrig::output::{check_outputs, create_output_dir};
+use crackrig::output::{check_outputs, create_output_dir, write_text};
 use crackrig::record::Recording;
 
 #[derive(Parser)]
@@ -42,6 +43,10 @@ enum Command {
     Report(ReportArgs),
     /// Calibrate the rig on recordings of the healthy machine (a tap test, a slow roll, a run-up)
     Calibrate(CalibrateArgs),
+    /// Print the completion script of crackdiag for a shell (bash, zsh, fish, elvish, powershell)
+    Completions(CompletionsArgs),
+    /// Write the man pages of crackdiag, one for the tool and one per subcommand (roff)
+    Man(ManArgs),
 }
 
 #[derive(Args)]
@@ -173,6 +178,8 @@ fn main() -> ExitCode {
         Command::Score(a) => run_score(a, &mut out),
         Command::Report(a) => run_report(a, &mut out),
         Command::Calibrate(a) => run_calibrate(a, &mut out),
+        Command::Completions(a) => run_completions(a, &mut out),
+        Command::Man(a) => run_man(a, &mut out),
     };
     exit::finish(result, &mut out, "crackdiag: error: ")
 }
@@ -237,6 +244,28 @@ fn run_calibrate(a: CalibrateArgs, out: &mut Printer) -> anyhow::Result<Status> 
         writeln!(out, "{}", serde_json::to_string_pretty(&outcome.summary())?)?;
     } else {
         write!(out, "{}", outcome.text())?;
+    }
+    Ok(Status::Success)
+}
+
+fn run_completions(a: CompletionsArgs, out: &mut Printer) -> anyhow::Result<Status> {
+    write!(out, "{}", shell::completion_script(Cli::command(), a.shell))?;
+    Ok(Status::Success)
+}
+
+/// The top page on stdout, or every page into `--out DIR`.
+fn run_man(a: ManArgs, out: &mut Printer) -> anyhow::Result<Status> {
+    let pages = shell::man_pages(Cli::command());
+    let Some(dir) = &a.out else {
+        write!(out, "{}", pages[0].text)?;
+        return Ok(Status::Success);
+    };
+    let paths: Vec<PathBuf> = pages.iter().map(|p| dir.join(&p.file_name)).collect();
+    check_outputs(&paths, a.force)?;
+    create_output_dir("--out", dir)?;
+    for (page, path) in pages.iter().zip(&paths) {
+        write_text(path, &page.text)?;
+        writeln!(out, "wrote {}", path.display())?;
     }
     Ok(Status::Success)
 }

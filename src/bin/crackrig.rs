@@ -5,17 +5,18 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, CommandFactory, Parser, Subcommand};
 use crackrig::Error;
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::parse_range;
+use crackrig::cli::shell::{self, CompletionsArgs, ManArgs};
 use crackrig::cli::stdout::Printer;
 use crackrig::crack::{C45Convention, Crack, CrackModel};
 use crackrig::dataset::Shard;
 use crackrig::dynamics::Rotor;
 use crackrig::dynamics::campbell_table::CampbellTable;
 use crackrig::model_summary::ModelReport;
-use crackrig::output::{check_outputs, write_csv};
+use crackrig::output::{check_outputs, create_output_dir, write_csv, write_text};
 use crackrig::replay::{Destination, Format, Pattern, ReplayOptions, Target, TopicFilter};
 use crackrig::rig::{Rig, rig_from_arg};
 use crackrig::scenario::{Scenario, Sweep, parse_override};
@@ -51,6 +52,10 @@ enum Command {
     Info(InfoArgs),
     /// Play a recording back in real time to stdout, UDP or a Foxglove WebSocket server
     Replay(ReplayArgs),
+    /// Print the completion script of crackrig for a shell (bash, zsh, fish, elvish, powershell)
+    Completions(CompletionsArgs),
+    /// Write the man pages of crackrig, one for the tool and one per subcommand (roff)
+    Man(ManArgs),
 }
 
 #[derive(Args)]
@@ -287,6 +292,10 @@ fn run(cli: Cli, out: &mut Printer) -> anyhow::Result<Status> {
         Command::Sweep(a) => sweep(a, out)?,
         Command::Info(a) => info(a, out)?,
         Command::Replay(a) => return replay(a),
+        Command::Completions(a) => {
+            write!(out, "{}", shell::completion_script(Cli::command(), a.shell))?
+        }
+        Command::Man(a) => man(a, out)?,
     }
     Ok(Status::Success)
 }
@@ -720,6 +729,23 @@ fn locus(a: LocusArgs, out: &mut Printer) -> anyhow::Result<()> {
     }
     if let Some(path) = &a.plot {
         charts::model::locus(path, &rig, &[&l])?;
+        writeln!(out, "wrote {}", path.display())?;
+    }
+    Ok(())
+}
+
+/// The top page on stdout, or every page into `--out DIR`.
+fn man(a: ManArgs, out: &mut Printer) -> anyhow::Result<()> {
+    let pages = shell::man_pages(Cli::command());
+    let Some(dir) = &a.out else {
+        write!(out, "{}", pages[0].text)?;
+        return Ok(());
+    };
+    let paths: Vec<PathBuf> = pages.iter().map(|p| dir.join(&p.file_name)).collect();
+    check_outputs(&paths, a.force)?;
+    create_output_dir("--out", dir)?;
+    for (page, path) in pages.iter().zip(&paths) {
+        write_text(path, &page.text)?;
         writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())
