@@ -1,8 +1,8 @@
 //! The built binaries at their edges: the command line and its exit
 //! statuses (cli), replay's outputs and transports (replay), fault
 //! injection against the binary (faults), the Foxglove layout (foxglove),
-//! the committed fuzz findings (fuzz_corpus) and the Python examples
-//! (python_examples).
+//! the committed fuzz findings (fuzz_corpus), the Python examples
+//! (python_examples), and the completion scripts and man pages (shell).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -13,3 +13,4 @@ mod foxglove;
 mod fuzz_corpus;
 mod python_examples;
 mod replay;
+mod shell;
