@@ -70,7 +70,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "analysis", "daq", "diagnose", "dynamics", "maps", "output", "plot", "rig",
         ],
     ),
-    ("cli", &[]),
+    ("cli", &["output"]),
 ];
 
 /// The one file allowed above its module's layer, and what it may use

@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, CommandFactory, Parser, Subcommand, ValueEnum};
 use rayon::prelude::*;
 
 use crackrig::Error;
 use crackrig::calibrate::rig_file::CalibratedRig;
 use crackrig::charts::{self, Format};
 use crackrig::cli::exit::{self, Status};
+use crackrig::cli::shell::{self, CompletionsArgs, ManArgs};
 use crackrig::cli::stdout::Printer;
 use crackrig::crack::{C45Convention, CrackModel};
 use crackrig::diagnose::score::{self, FileScore, Tolerance};
@@ -42,6 +43,10 @@ enum Command {
     Report(ReportArgs),
     /// Calibrate the rig on recordings of the healthy machine (a tap test, a slow roll, a run-up)
     Calibrate(CalibrateArgs),
+    /// Print the completion script of crackdiag for a shell (bash, zsh, fish, elvish, powershell)
+    Completions(CompletionsArgs),
+    /// Write the man pages of crackdiag, one for the tool and one per subcommand (roff)
+    Man(ManArgs),
 }
 
 #[derive(Args)]
@@ -173,6 +178,8 @@ fn main() -> ExitCode {
         Command::Score(a) => run_score(a, &mut out),
         Command::Report(a) => run_report(a, &mut out),
         Command::Calibrate(a) => run_calibrate(a, &mut out),
+        Command::Completions(a) => run_completions(a, &mut out),
+        Command::Man(a) => run_man(a, &mut out),
     };
     exit::finish(result, &mut out, "crackdiag: error: ")
 }
@@ -238,6 +245,17 @@ fn run_calibrate(a: CalibrateArgs, out: &mut Printer) -> anyhow::Result<Status> 
     } else {
         write!(out, "{}", outcome.text())?;
     }
+    Ok(Status::Success)
+}
+
+fn run_completions(a: CompletionsArgs, out: &mut Printer) -> anyhow::Result<Status> {
+    write!(out, "{}", shell::completion_script(Cli::command(), a.shell))?;
+    Ok(Status::Success)
+}
+
+/// The top page on stdout, or every page into `--out DIR`.
+fn run_man(a: ManArgs, out: &mut Printer) -> anyhow::Result<Status> {
+    shell::man(Cli::command(), &a, out)?;
     Ok(Status::Success)
 }
 

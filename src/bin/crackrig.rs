@@ -5,10 +5,11 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, CommandFactory, Parser, Subcommand};
 use crackrig::Error;
 use crackrig::cli::exit::{self, Status};
 use crackrig::cli::parse_range;
+use crackrig::cli::shell::{self, CompletionsArgs, ManArgs};
 use crackrig::cli::stdout::Printer;
 use crackrig::crack::{C45Convention, Crack, CrackModel};
 use crackrig::dataset::Shard;
@@ -53,6 +54,10 @@ enum Command {
     Replay(ReplayArgs),
     /// Print every message at once as NDJSON, in the layout of the MCAP CLI's `mcap cat --json`
     Cat(CatArgs),
+    /// Print the completion script of crackrig for a shell (bash, zsh, fish, elvish, powershell)
+    Completions(CompletionsArgs),
+    /// Write the man pages of crackrig, one for the tool and one per subcommand (roff)
+    Man(ManArgs),
 }
 
 #[derive(Args)]
@@ -311,6 +316,10 @@ fn run(cli: Cli, out: &mut Printer) -> anyhow::Result<Status> {
         Command::Info(a) => info(a, out)?,
         Command::Replay(a) => return replay(a),
         Command::Cat(a) => return cat(a),
+        Command::Completions(a) => {
+            write!(out, "{}", shell::completion_script(Cli::command(), a.shell))?
+        }
+        Command::Man(a) => man(a, out)?,
     }
     Ok(Status::Success)
 }
@@ -779,6 +788,12 @@ fn locus(a: LocusArgs, out: &mut Printer) -> anyhow::Result<()> {
         charts::model::locus(path, &rig, &[&l])?;
         writeln!(out, "wrote {}", path.display())?;
     }
+    Ok(())
+}
+
+/// The top page on stdout, or every page into `--out DIR`.
+fn man(a: ManArgs, out: &mut Printer) -> anyhow::Result<()> {
+    shell::man(Cli::command(), &a, out)?;
     Ok(())
 }
 
