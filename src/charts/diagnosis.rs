@@ -69,10 +69,10 @@ pub fn write(
             path,
             &LineChart {
                 title: format!(
-                    "2X forward phase (model turned by the fitted crack orientation): {name}"
+                    "2X forward phase lag (model turned by the fitted crack orientation): {name}"
                 ),
                 x_label: "shaft speed [Hz]".into(),
-                y_label: "2X forward phase [deg] (angle of the forward whirl phasor)".into(),
+                y_label: "phase lag behind the keyphasor [deg]".into(),
                 series: phase,
                 vlines,
                 ..Default::default()
@@ -102,9 +102,15 @@ fn bode_2x_series(
     let mut measured_phase: Vec<(f64, f64)> = data
         .points
         .iter()
-        .map(|p| (p.speed_hz, phase_deg(p.x2.forward())))
+        .map(|p| (p.speed_hz, lag_deg(p.x2.forward())))
         .collect();
     unwrap(&mut measured_phase);
+    // The first point's lag in [0, 360), as `crackdiag report`'s Bode plot
+    // draws it, so that the two charts of one run read alike.
+    if let Some(&(_, first)) = measured_phase.first() {
+        let turns = 360.0 * (first / 360.0).floor();
+        measured_phase.iter_mut().for_each(|p| p.1 -= turns);
+    }
     let style = if data.points.len() > 200 {
         SeriesStyle::Points
     } else {
@@ -147,7 +153,7 @@ fn bode_2x_series(
         .points
         .iter()
         .zip(&m)
-        .map(|(p, h)| (p.speed_hz, phase_deg(h.forward() * rot)))
+        .map(|(p, h)| (p.speed_hz, lag_deg(h.forward() * rot)))
         .collect();
     unwrap(&mut model_phase);
     // Both curves start on the same turn.
@@ -176,13 +182,16 @@ fn bode_2x_series(
     (amp, phase)
 }
 
-/// arg in degrees, in (-180, 180]; [`unwrap`] makes a curve continuous.
-fn phase_deg(z: nalgebra::Complex<f64>) -> f64 {
-    z.arg().to_degrees()
+/// The lag of a forward phasor behind the keyphasor in degrees, `-arg`, in
+/// [-180, 180) (the convention of [`super::vibration::forward_lag_deg`]);
+/// [`unwrap`] makes a curve continuous.
+fn lag_deg(z: nalgebra::Complex<f64>) -> f64 {
+    -z.arg().to_degrees()
 }
 
 /// Adds whole turns so that consecutive phases differ by at most 180
-/// degrees: the swing through a resonance reads as one continuous drop.
+/// degrees: the swing through a resonance reads as one continuous rise of
+/// the lag.
 fn unwrap(points: &mut [(f64, f64)]) {
     let mut offset = 0.0;
     let mut prev: Option<f64> = None;
@@ -226,8 +235,6 @@ fn map_plot(
             kind: MarkerKind::Candidate,
         })
         .collect();
-    // Markers are drawn in order: the estimate last, so that it shows on
-    // top of the truth it lands on.
     if let Some(t) = &d.truth
         && t.model != "none"
     {

@@ -554,10 +554,12 @@ impl Figure for Prepared<'_> {
             )?;
         }
 
+        // The estimate last: it is smaller than the truth's cross and must
+        // stay visible where it lands on the truth.
         for kind in [
             MarkerKind::Candidate,
-            MarkerKind::Estimate,
             MarkerKind::Truth,
+            MarkerKind::Estimate,
         ] {
             let (shape, colour, size) = marker_look(kind);
             for m in self.visible_markers().filter(|m| m.kind == kind) {
