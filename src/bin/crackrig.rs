@@ -673,7 +673,7 @@ fn campbell(a: CampbellArgs, out: &mut Printer) -> anyhow::Result<()> {
         None => {}
     }
     if let Some(path) = &a.plot {
-        charts::model::campbell(path, &rotor, &table.campbell)?;
+        charts::model::campbell(path, &rotor, &table)?;
         writeln!(out, "wrote {}", path.display())?;
     }
     Ok(())

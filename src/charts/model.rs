@@ -5,7 +5,8 @@
 
 use std::path::Path;
 
-use crate::dynamics::{Campbell, Rotor, Whirl};
+use crate::dynamics::campbell_table::CampbellTable;
+use crate::dynamics::{Rotor, Whirl};
 use crate::error::Result;
 use crate::maps::{Locus, Map, MapPoint};
 use crate::plot::{
@@ -29,8 +30,10 @@ fn crack_title(rotor: &Rotor) -> String {
     }
 }
 
-/// Campbell diagram with the 1X and 2X lines and the 2X resonance marked.
-pub fn campbell(path: &Path, rotor: &Rotor, c: &Campbell) -> Result<()> {
+/// The Campbell diagram of `table` with the 1X and 2X lines, the 2X
+/// resonance marked and the speeds at which the rotor is unstable shaded.
+pub fn campbell(path: &Path, rotor: &Rotor, table: &CampbellTable) -> Result<()> {
+    let c = &table.campbell;
     let top = 2.2 * c.speeds_hz.iter().copied().fold(0.0, f64::max);
     let mut branches = Vec::new();
     for (whirl, tag) in [(Whirl::Forward, "F"), (Whirl::Backward, "B")] {
@@ -61,8 +64,41 @@ pub fn campbell(path: &Path, rotor: &Rotor, c: &Campbell) -> Result<()> {
         speeds_hz: c.speeds_hz.clone(),
         branches,
         resonance_2x_hz: res.is_finite().then_some(res),
+        unstable_hz: unstable_ranges(table),
     };
     draw(path, |p| plot::campbell_chart(p, &chart))
+}
+
+/// The runs of unstable rows of `table` as speed ranges, each reaching half
+/// a step into its stable neighbours (where the boundary lies, to the
+/// table's resolution).
+fn unstable_ranges(table: &CampbellTable) -> Vec<(f64, f64)> {
+    let rows = &table.rows;
+    let mut ranges = Vec::new();
+    let mut i = 0;
+    while i < rows.len() {
+        if rows[i].stable {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < rows.len() && !rows[i].stable {
+            i += 1;
+        }
+        let speed = |k: usize| rows[k].speed_hz;
+        let from = if start > 0 {
+            0.5 * (speed(start - 1) + speed(start))
+        } else {
+            speed(start)
+        };
+        let to = if i < rows.len() {
+            0.5 * (speed(i - 1) + speed(i))
+        } else {
+            speed(i - 1)
+        };
+        ranges.push((from, to));
+    }
+    ranges
 }
 
 /// A contour chart over the depth x location map `m` (the diagnosis map

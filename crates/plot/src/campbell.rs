@@ -13,7 +13,7 @@ use crate::canvas::{Canvas, DrawResult, Figure, draw_error, write};
 use crate::legend::{Glyph, LegendEntry, Shape, beside, inside_spot, margin_beside};
 use crate::panel::{Frame, PixelMap, runs};
 use crate::place::{Occupancy, Rect};
-use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, series_colour, stroke, u, ui};
+use crate::theme::{DASH, GREY, LINE_W, NOTE_PX, UNSTABLE, series_colour, stroke, u, ui};
 
 /// Direction of whirl of a branch relative to the shaft rotation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -39,6 +39,9 @@ pub struct CampbellChart {
     pub branches: Vec<Branch>,
     /// Shaft speed n at which a branch meets the 2X line, marked at (n, 2n).
     pub resonance_2x_hz: Option<f64>,
+    /// Shaft-speed ranges `(from, to)` in which the rotor is unstable, shaded
+    /// and labelled (the range a stability table reports in text).
+    pub unstable_hz: Vec<(f64, f64)>,
 }
 
 /// Draw `chart` to `path` (`.png` or `.svg`).
@@ -208,6 +211,34 @@ impl Figure for Prepared<'_> {
             occ.add_box(legend);
         }
 
+        // The unstable ranges lie under everything drawn on the plot area.
+        for &(from, to) in &self.chart.unstable_hz {
+            let (xa, xb) = (map.px((from, 0.0)).0, map.px((to, 0.0)).0);
+            let (x0, x1) = (xa.min(xb).max(map.area.x0), xa.max(xb).min(map.area.x1));
+            if x1 <= x0 {
+                continue;
+            }
+            let r = Rect {
+                x0,
+                y0: map.area.y0,
+                x1,
+                y1: map.area.y1,
+            };
+            let corners = [
+                (r.x0.round() as i32, r.y0.round() as i32),
+                (r.x1.round() as i32, r.y1.round() as i32),
+            ];
+            canvas
+                .root
+                .draw(&Rectangle::new(corners, UNSTABLE.mix(0.12).filled()))?;
+            let (w, h) = canvas.text_size("unstable", NOTE_PX);
+            if w + u(8.0) < x1 - x0 {
+                let at = Rect::at(x0 + u(4.0), map.area.y0 + u(4.0), w, h);
+                occ.add_box(at);
+                canvas.note("unstable", &at, &UNSTABLE)?;
+            }
+        }
+
         // Excitation lines go underneath the branches.
         for (k, name) in [(1.0, "1X"), (2.0, "2X")] {
             let Some((a, b)) = self.excitation(k) else {
@@ -363,7 +394,7 @@ impl Prepared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{assert_writes, temp_dir};
+    use crate::testutil::{assert_writes, temp_dir, written_png};
 
     /// Gyroscopic overhung disc: each mode splits into a rising forward and a
     /// falling backward branch, f = sqrt(f0² + (g n/2)²) ± g n/2. The first
@@ -402,6 +433,7 @@ mod tests {
                 b2,
             ],
             resonance_2x_hz: Some(60.7),
+            unstable_hz: Vec::new(),
         }
     }
 
@@ -412,6 +444,34 @@ mod tests {
         assert_writes(dir.path(), "campbell", |p| campbell_chart(p, &chart));
         // Uppercase extensions are still PNG.
         campbell_chart(&dir.path().join("CAMPBELL.PNG"), &chart).unwrap();
+    }
+
+    #[test]
+    fn the_unstable_range_is_shaded_where_the_axis_puts_it() {
+        // 0 to 100 Hz lands on whole minor ticks, so the x axis is exactly it.
+        let mut chart = overhung();
+        chart.unstable_hz = vec![(20.0, 40.0)];
+        let px = written_png("campbell-unstable", |p| campbell_chart(p, &chart));
+        let f = px.frame();
+        // A row near the bottom, below every branch, right of the 1X line and
+        // left of the legend (bottom right, drawn over everything).
+        let y = (f.bottom - 0.05 * (f.bottom - f.top)) as usize;
+        let tinted: Vec<usize> = (f.left as usize + 2..f.right as usize - 2)
+            .filter(|&x| {
+                let [r, g, b] = px.at(x, y);
+                i32::from(r) - i32::from(g) > 12 && i32::from(r) - i32::from(b) > 12
+            })
+            .collect();
+        let (first, last) = (tinted[0] as f64, *tinted.last().unwrap() as f64);
+        assert!((first - f.column(20.0, 0.0, 100.0)).abs() < 2.5, "{first}");
+        assert!((last - f.column(40.0, 0.0, 100.0)).abs() < 2.5, "{last}");
+        // One band: no tint left of it.
+        assert!(
+            tinted.len() as f64 > 0.9 * (last - first),
+            "{} of {}",
+            tinted.len(),
+            last - first
+        );
     }
 
     #[test]

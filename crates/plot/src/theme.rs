@@ -48,6 +48,8 @@ pub(crate) const GREY: RGBColor = RGBColor(100, 100, 100);
 pub(crate) const GRID_MAJOR: RGBColor = RGBColor(222, 222, 222);
 pub(crate) const GRID_MINOR: RGBColor = RGBColor(240, 240, 240);
 pub(crate) const NO_VALUE: RGBColor = RGBColor(225, 225, 225);
+/// Shading and label of a speed range in which the rotor is unstable.
+pub(crate) const UNSTABLE: RGBColor = RGBColor(214, 39, 40);
 
 // matplotlib's tab10 without its grey, which is reserved for reference lines.
 const PALETTE: [RGBColor; 9] = [
