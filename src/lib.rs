@@ -23,7 +23,8 @@
 //! - [`calibrate`]: calibration on the healthy machine: the rig as built from a tap test, slow-roll runout, the calibrated rig file
 //! - [`diagnose`]: fault class, crack depth and location from the 2X curve (the paper's method and a fit), and scoring
 //! - [`charts`]: what goes on each chart; [`plot`] (the `crackrig-plot` crate) draws it
-//! - [`cli`]: what only the binaries share: range syntax, stdout, exit statuses
+//! - [`cli`]: what only the binaries share: range syntax, stdout, exit statuses,
+//!   shell completions and man pages
 //!
 //! docs/architecture.md says what each module owns and may use; the
 //! `layers` test holds the code to it.

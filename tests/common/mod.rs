@@ -166,6 +166,17 @@ pub fn python3<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
     stdout
 }
 
+/// Runs `bin` with the reader of stdout gone and asserts it ended quietly:
+/// status 0, no panic, no error.
+pub fn quiet_when_stdout_closed(bin: &str, args: &[&str]) -> Run {
+    let run = with_closed_stdout(bin, args);
+    let what = format!("{bin} {args:?} with stdout closed");
+    run.no_panic(&what);
+    assert_eq!(run.code(), Some(0), "{what}: {}", run.stderr);
+    assert!(!run.stderr.contains("error"), "{what}: {}", run.stderr);
+    run
+}
+
 /// Runs `bin` with `args` and a stdout whose reader has already gone.
 pub fn with_closed_stdout(bin: &str, args: &[&str]) -> Run {
     // The write end of a pipe whose only reader, the stdin of a process

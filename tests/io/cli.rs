@@ -10,7 +10,8 @@ use crate::common;
 use std::path::{Path, PathBuf};
 
 use crate::common::{
-    CRACKDIAG, CRACKRIG, DAMAGED, FAILURE, Run, USAGE, crackdiag, crackrig, with_closed_stdout,
+    CRACKDIAG, CRACKRIG, DAMAGED, FAILURE, Run, USAGE, crackdiag, crackrig,
+    quiet_when_stdout_closed, with_closed_stdout,
 };
 
 const FIXTURE: &str = "fixtures/tiny-gfc.mcap";
@@ -191,16 +192,6 @@ fn campbell_csv_and_summary() {
 // ---------------------------------------------------------------------------
 // A closed stdout: every command that prints ends quietly with status 0, as
 // `replay` does, and still writes the files it was asked for.
-
-/// Runs with the reader of stdout gone: status 0, no panic, no error.
-fn quiet_when_stdout_closed(bin: &str, args: &[&str]) -> Run {
-    let run = with_closed_stdout(bin, args);
-    let what = format!("{bin} {args:?} with stdout closed");
-    run.no_panic(&what);
-    assert_eq!(run.code(), Some(0), "{what}: {}", run.stderr);
-    assert!(!run.stderr.contains("error"), "{what}: {}", run.stderr);
-    run
-}
 
 fn crackrig_quiet(args: &[&str]) -> Run {
     quiet_when_stdout_closed(CRACKRIG, args)

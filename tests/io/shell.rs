@@ -10,7 +10,7 @@ use std::path::Path;
 use std::process::Command;
 
 use crate::common::{
-    self, CRACKDIAG, CRACKRIG, FAILURE, Run, USAGE, run, run_command, with_closed_stdout,
+    self, CRACKDIAG, CRACKRIG, FAILURE, USAGE, quiet_when_stdout_closed, run, run_command,
 };
 
 const TOOLS: [(&str, &str); 2] = [("crackrig", CRACKRIG), ("crackdiag", CRACKDIAG)];
@@ -212,15 +212,6 @@ fn man_out_replaces_pages_only_with_force() {
         run(bin, &["man", "--out", s(&out), "--force"]).succeeded("man --out --force");
         assert!(std::fs::read_to_string(&page).unwrap().contains(".TH "));
     }
-}
-
-fn quiet_when_stdout_closed(bin: &str, args: &[&str]) -> Run {
-    let run = with_closed_stdout(bin, args);
-    let what = format!("{bin} {args:?} with stdout closed");
-    run.no_panic(&what);
-    assert_eq!(run.code(), Some(0), "{what}: {}", run.stderr);
-    assert!(!run.stderr.contains("error"), "{what}: {}", run.stderr);
-    run
 }
 
 #[test]

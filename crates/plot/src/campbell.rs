@@ -224,13 +224,7 @@ impl Figure for Prepared<'_> {
                 x1,
                 y1: map.area.y1,
             };
-            let corners = [
-                (r.x0.round() as i32, r.y0.round() as i32),
-                (r.x1.round() as i32, r.y1.round() as i32),
-            ];
-            canvas
-                .root
-                .draw(&Rectangle::new(corners, UNSTABLE.mix(0.12).filled()))?;
+            canvas.rect(&r, UNSTABLE.mix(0.12).filled())?;
             let (w, h) = canvas.text_size("unstable", NOTE_PX);
             if w + u(8.0) < x1 - x0 {
                 let at = Rect::at(x0 + u(4.0), map.area.y0 + u(4.0), w, h);
@@ -377,16 +371,8 @@ impl Prepared<'_> {
             );
             canvas.path(&[s, q], BLACK.stroke_width(stroke(1.0)))?;
         }
-        let corners = [
-            (r.x0.round() as i32, r.y0.round() as i32),
-            (r.x1.round() as i32, r.y1.round() as i32),
-        ];
-        canvas
-            .root
-            .draw(&Rectangle::new(corners, WHITE.mix(0.92).filled()))?;
-        canvas
-            .root
-            .draw(&Rectangle::new(corners, BLACK.stroke_width(stroke(1.0))))?;
+        canvas.rect(&r, WHITE.mix(0.92).filled())?;
+        canvas.rect(&r, BLACK.stroke_width(stroke(1.0)))?;
         canvas.label(&text, r.centre(), NOTE_PX, HPos::Center, VPos::Center)
     }
 }

@@ -253,6 +253,15 @@ impl<DB: DrawingBackend> Canvas<'_, DB> {
         }
     }
 
+    /// A rectangle in canvas pixels, filled or stroked as `style` says.
+    pub(crate) fn rect(&self, r: &Rect, style: ShapeStyle) -> DrawResult<DB> {
+        let corners = [
+            (r.x0.round() as i32, r.y0.round() as i32),
+            (r.x1.round() as i32, r.y1.round() as i32),
+        ];
+        self.root.draw(&Rectangle::new(corners, style))
+    }
+
     pub(crate) fn path(&self, pts: &[(f64, f64)], style: ShapeStyle) -> DrawResult<DB> {
         let ipts: Vec<(i32, i32)> = pts
             .iter()

@@ -103,15 +103,8 @@ impl<DB: DrawingBackend> Canvas<'_, DB> {
 
     pub(crate) fn legend(&self, entries: &[LegendEntry], rect: &Rect) -> DrawResult<DB> {
         let root = self.root;
-        let corners = [
-            (rect.x0.round() as i32, rect.y0.round() as i32),
-            (rect.x1.round() as i32, rect.y1.round() as i32),
-        ];
-        root.draw(&Rectangle::new(corners, WHITE.mix(0.92).filled()))?;
-        root.draw(&Rectangle::new(
-            corners,
-            RGBColor(160, 160, 160).stroke_width(stroke(1.0)),
-        ))?;
+        self.rect(rect, WHITE.mix(0.92).filled())?;
+        self.rect(rect, RGBColor(160, 160, 160).stroke_width(stroke(1.0)))?;
         for (i, e) in entries.iter().enumerate() {
             let cy = rect.y0 + u(LEGEND_PAD + ROW_H * (i as f64 + 0.5) - 2.0);
             let sx0 = rect.x0 + u(LEGEND_PAD);
