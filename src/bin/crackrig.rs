@@ -426,14 +426,9 @@ fn cat(a: CatArgs) -> anyhow::Result<Status> {
         },
         file: a.file,
         rate: None,
-        start_delay_s: 0.0,
-        looping: false,
-        loop_delay_s: 0.0,
-        start_offset_s: 0.0,
-        duration_s: None,
         allow_incomplete: a.allow_incomplete,
-        check: false,
         quiet: true,
+        ..ReplayOptions::default()
     };
     crackrig::replay::run(&opts, &mut std::io::sink()).map_err(|e| e.renamed(REPLAY_FLAGS))?;
     Ok(Status::Success)

@@ -66,17 +66,14 @@ impl JsonDecoder {
     /// writes crackrig's mapping only, so the canonical one always goes
     /// through prost-reflect.
     pub fn with_mapping(channels: &[Channel], mapping: JsonMapping) -> Result<JsonDecoder> {
-        let mut codecs = channels.iter().map(codec).collect::<Result<Vec<_>>>()?;
+        let direct = mapping == JsonMapping::Crackrig;
+        let codecs = channels
+            .iter()
+            .map(|c| codec(c, direct))
+            .collect::<Result<Vec<_>>>()?;
         let options = match mapping {
             JsonMapping::Crackrig => serialize_options(),
-            JsonMapping::Canonical => {
-                for c in &mut codecs {
-                    if let Codec::Protobuf(_, direct) = c {
-                        *direct = None;
-                    }
-                }
-                SerializeOptions::new()
-            }
+            JsonMapping::Canonical => SerializeOptions::new(),
         };
         Ok(JsonDecoder { codecs, options })
     }
@@ -133,7 +130,9 @@ fn serialize_options() -> SerializeOptions {
         .stringify_64_bit_integers(false)
 }
 
-fn codec(c: &Channel) -> Result<Codec> {
+/// How `c` decodes; `direct` builds the direct transcoder where the schema
+/// allows one.
+fn codec(c: &Channel, direct: bool) -> Result<Codec> {
     let refuse = |why: String| Error::Unsuitable {
         path: format!("topic {}", c.topic),
         problem: format!(
@@ -182,8 +181,12 @@ fn codec(c: &Channel) -> Result<Codec> {
             c.schema_name
         ))
     })?;
-    let direct = direct::Transcoder::new(&desc);
-    Ok(Codec::Protobuf(desc, direct))
+    let transcoder = if direct {
+        direct::Transcoder::new(&desc)
+    } else {
+        None
+    };
+    Ok(Codec::Protobuf(desc, transcoder))
 }
 
 #[cfg(test)]

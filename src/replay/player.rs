@@ -128,7 +128,9 @@ impl<'a> Player<'a> {
         let mut passes = 0u64;
         let mut started = None;
         let mut ending = Ending::Interrupted;
-        if (!wait_for_subscriber || self.sink.wait_ready(self.stop)) && self.wait(start_delay) {
+        if (!wait_for_subscriber || self.sink.wait_ready(self.stop))
+            && pacing::sleep_until(Instant::now() + start_delay, self.stop)
+        {
             ending = Ending::Finished;
             let mut start = Start::FirstMessage;
             loop {
@@ -160,20 +162,6 @@ impl<'a> Player<'a> {
             counts: self.counts,
             lateness: self.lateness,
         })
-    }
-
-    /// Waits `d` of wall time before the first message; false if stopped
-    /// (Ctrl-C) meanwhile.
-    fn wait(&self, d: Duration) -> bool {
-        let until = Instant::now() + d;
-        while !self.stop.load(Ordering::Relaxed) {
-            let now = Instant::now();
-            if now >= until {
-                return true;
-            }
-            std::thread::sleep((until - now).min(Duration::from_millis(10)));
-        }
-        false
     }
 
     /// Plays the window once; Some(ending) if the replay must end.
