@@ -14,6 +14,7 @@ use crate::error::Result;
 use crate::maps;
 use crate::plot::{self, LineChart, Marker, MarkerKind, Series, SeriesStyle};
 
+use super::vibration::lag_deg;
 use super::{Format, chart_path, draw, recording_name, vibration};
 
 /// The diagnosis charts' own stems (the vibration plots come on top).
@@ -104,13 +105,9 @@ fn bode_2x_series(
         .iter()
         .map(|p| (p.speed_hz, lag_deg(p.x2.forward())))
         .collect();
+    // From the first point's lag in [0, 360), as `crackdiag report`'s Bode
+    // plot draws it, so that the two charts of one run read alike.
     unwrap(&mut measured_phase);
-    // The first point's lag in [0, 360), as `crackdiag report`'s Bode plot
-    // draws it, so that the two charts of one run read alike.
-    if let Some(&(_, first)) = measured_phase.first() {
-        let turns = 360.0 * (first / 360.0).floor();
-        measured_phase.iter_mut().for_each(|p| p.1 -= turns);
-    }
     let style = if data.points.len() > 200 {
         SeriesStyle::Points
     } else {
@@ -180,13 +177,6 @@ fn bode_2x_series(
         });
     }
     (amp, phase)
-}
-
-/// The lag of a forward phasor behind the keyphasor in degrees, `-arg`, in
-/// [-180, 180) (the convention of [`super::vibration::forward_lag_deg`]);
-/// [`unwrap`] makes a curve continuous.
-fn lag_deg(z: nalgebra::Complex<f64>) -> f64 {
-    -z.arg().to_degrees()
 }
 
 /// Adds whole turns so that consecutive phases differ by at most 180

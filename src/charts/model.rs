@@ -64,41 +64,9 @@ pub fn campbell(path: &Path, rotor: &Rotor, table: &CampbellTable) -> Result<()>
         speeds_hz: c.speeds_hz.clone(),
         branches,
         resonance_2x_hz: res.is_finite().then_some(res),
-        unstable_hz: unstable_ranges(table),
+        unstable_hz: table.unstable_ranges_hz(),
     };
     draw(path, |p| plot::campbell_chart(p, &chart))
-}
-
-/// The runs of unstable rows of `table` as speed ranges, each reaching half
-/// a step into its stable neighbours (where the boundary lies, to the
-/// table's resolution).
-fn unstable_ranges(table: &CampbellTable) -> Vec<(f64, f64)> {
-    let rows = &table.rows;
-    let mut ranges = Vec::new();
-    let mut i = 0;
-    while i < rows.len() {
-        if rows[i].stable {
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i < rows.len() && !rows[i].stable {
-            i += 1;
-        }
-        let speed = |k: usize| rows[k].speed_hz;
-        let from = if start > 0 {
-            0.5 * (speed(start - 1) + speed(start))
-        } else {
-            speed(start)
-        };
-        let to = if i < rows.len() {
-            0.5 * (speed(i - 1) + speed(i))
-        } else {
-            speed(i - 1)
-        };
-        ranges.push((from, to));
-    }
-    ranges
 }
 
 /// A contour chart over the depth x location map `m` (the diagnosis map

@@ -63,7 +63,13 @@ pub const PHASE_MIN_SNR: f64 = 3.0;
 
 /// Phase lag of the forward part behind the keyphasor [deg, 0..360).
 pub fn forward_lag_deg(h: &Harmonic) -> f64 {
-    (-h.forward().arg().to_degrees()).rem_euclid(360.0)
+    lag_deg(h.forward())
+}
+
+/// Phase lag of a forward phasor `z` behind the keyphasor, `-arg z`
+/// [deg, 0..360).
+pub(super) fn lag_deg(z: Complex<f64>) -> f64 {
+    (-z.arg().to_degrees()).rem_euclid(360.0)
 }
 
 /// `m×10ⁿ` with `decimals` digits, for labels.

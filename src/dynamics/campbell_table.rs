@@ -70,6 +70,38 @@ impl CampbellTable {
     pub fn first_unstable_hz(&self) -> Option<f64> {
         self.rows.iter().find(|r| !r.stable).map(|r| r.speed_hz)
     }
+
+    /// The runs of unstable rows as speed ranges, each reaching half
+    /// a step into its stable neighbours (where the boundary lies, to the
+    /// table's resolution).
+    pub fn unstable_ranges_hz(&self) -> Vec<(f64, f64)> {
+        let rows = &self.rows;
+        let mut ranges = Vec::new();
+        let mut i = 0;
+        while i < rows.len() {
+            if rows[i].stable {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < rows.len() && !rows[i].stable {
+                i += 1;
+            }
+            let speed = |k: usize| rows[k].speed_hz;
+            let from = if start > 0 {
+                0.5 * (speed(start - 1) + speed(start))
+            } else {
+                speed(start)
+            };
+            let to = if i < rows.len() {
+                0.5 * (speed(i - 1) + speed(i))
+            } else {
+                speed(i - 1)
+            };
+            ranges.push((from, to));
+        }
+        ranges
+    }
 }
 
 #[cfg(test)]
@@ -107,6 +139,18 @@ mod tests {
                     .all(|r| r.stable)
             ),
             None => assert!(t.rows.iter().all(|r| r.stable)),
+        }
+        // Every row inside a range is unstable and every row outside stable;
+        // a range starts half a 1 Hz step before its first unstable row.
+        let ranges = t.unstable_ranges_hz();
+        for r in &t.rows {
+            let inside = ranges
+                .iter()
+                .any(|&(a, b)| r.speed_hz > a && r.speed_hz <= b);
+            assert_eq!(inside, !r.stable, "{} Hz in {ranges:?}", r.speed_hz);
+        }
+        if let (Some(hz), Some(&(from, _))) = (t.first_unstable_hz(), ranges.first()) {
+            assert_eq!(from, hz - 0.5);
         }
     }
 }
